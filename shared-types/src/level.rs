@@ -1,0 +1,68 @@
+//! LevelEstimate: what perception saw in one camera frame.
+
+use iceoryx2::prelude::*;
+
+/// One estimate per camera frame, published by perception.
+///
+/// Levels are fractions of the container's inner height (0 = bottom, 1 =
+/// rim), as the paper reports them.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pour::LevelEstimate")]
+pub struct LevelEstimate {
+    pub layout_version: u32,
+    /// `FLAG_*` bits.
+    pub flags: u32,
+    /// Sequence number of the camera frame this estimate is from.
+    pub frame_seq: u64,
+    /// Capture time of that frame on the robot clock, ns.
+    pub capture_time_ns: u64,
+    /// Liquid surface, fraction of container height.
+    pub liquid_level: f32,
+    /// Top of the foam, fraction of container height; `>= liquid_level`.
+    pub foam_top_level: f32,
+    /// 0..1: how much perception trusts this estimate.
+    pub confidence: f32,
+    /// Time perception spent on this frame, us.
+    pub processing_time_us: u32,
+    /// A container was found in the frame.
+    pub container_present: bool,
+    /// The container is transparent (its contents can be seen).
+    pub container_transparent: bool,
+    pub reserved: [u8; 6],
+}
+
+impl LevelEstimate {
+    /// The levels were measured (a container with a reference was seen).
+    pub const FLAG_LEVEL_VALID: u32 = 1 << 0;
+    /// Foam was seen above the liquid.
+    pub const FLAG_FOAM_SEEN: u32 = 1 << 1;
+    /// Part of the container was hidden (the falling stream, a hand).
+    pub const FLAG_OCCLUDED: u32 = 1 << 2;
+    /// No empty-container reference yet: levels are not valid.
+    pub const FLAG_NO_REFERENCE: u32 = 1 << 3;
+    /// Every flag this layout version defines.
+    pub const FLAGS_KNOWN: u32 = 0b1111;
+
+    /// An estimate that says "nothing seen" for a frame.
+    pub fn empty(frame_seq: u64, capture_time_ns: u64) -> LevelEstimate {
+        LevelEstimate {
+            layout_version: crate::LAYOUT_VERSION,
+            flags: 0,
+            frame_seq,
+            capture_time_ns,
+            liquid_level: 0.0,
+            foam_top_level: 0.0,
+            confidence: 0.0,
+            processing_time_us: 0,
+            container_present: false,
+            container_transparent: false,
+            reserved: [0; 6],
+        }
+    }
+
+    /// True when the levels may be used for control.
+    pub fn level_valid(&self) -> bool {
+        self.flags & Self::FLAG_LEVEL_VALID != 0
+    }
+}

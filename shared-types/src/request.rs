@@ -1,0 +1,71 @@
+//! PourRequest: what the launcher asks the controller to do.
+
+use crate::FixedName;
+use iceoryx2::prelude::*;
+
+/// What a request asks for. Travels as a `u32` (an enum read from shared
+/// memory with an unknown discriminant would be undefined behaviour).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RequestKind {
+    /// Pour up to `target_level`.
+    Pour = 1,
+    /// Stop the pour that `request_id` names and bring the can upright.
+    Abort = 2,
+}
+
+/// A request from the launcher (the operator) to rt-control.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pour::PourRequest")]
+pub struct PourRequest {
+    pub layout_version: u32,
+    /// A [`RequestKind`] as `u32`; read it with [`PourRequest::kind`].
+    pub kind: u32,
+    /// Unique per request, > 0, increasing.
+    pub request_id: u64,
+    /// Target liquid level, fraction of container height, in (0, 1].
+    pub target_level: f32,
+    pub reserved: u32,
+    /// Drink name, as in the drink data files (`coke`, `water`, ...).
+    pub drink: FixedName,
+    /// Container name, as in the container data files (`cup`, ...).
+    pub container: FixedName,
+}
+
+impl PourRequest {
+    /// A pour request.
+    pub fn pour(
+        request_id: u64,
+        target_level: f32,
+        drink: FixedName,
+        container: FixedName,
+    ) -> PourRequest {
+        PourRequest {
+            layout_version: crate::LAYOUT_VERSION,
+            kind: RequestKind::Pour as u32,
+            request_id,
+            target_level,
+            reserved: 0,
+            drink,
+            container,
+        }
+    }
+
+    /// The request's kind; `None` for a value this layout does not define.
+    pub fn kind(&self) -> Option<RequestKind> {
+        match self.kind {
+            1 => Some(RequestKind::Pour),
+            2 => Some(RequestKind::Abort),
+            _ => None,
+        }
+    }
+
+    /// An abort of request `request_id`.
+    pub fn abort(request_id: u64) -> PourRequest {
+        PourRequest {
+            kind: RequestKind::Abort as u32,
+            ..PourRequest::pour(request_id, 0.0, FixedName::EMPTY, FixedName::EMPTY)
+        }
+    }
+}

@@ -1,0 +1,274 @@
+//! Service names and QoS: one `open_*` function per service, called by both
+//! ends, so publisher and subscriber always ask for the same type, history,
+//! buffer and port limits.
+//!
+//! All names live under `pour/<instance>/`, so that several pours (parallel
+//! tests) never meet.
+
+use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
+use crate::ScaleReading;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::notifier::NotifierCreateError;
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+/// A publish-subscribe service of this project.
+pub type Topic<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
+/// An event service of this project.
+pub type Wakeup = event::PortFactory<ipc::Service>;
+
+/// Longest instance name.
+pub const INSTANCE_MAX_LEN: usize = 40;
+
+/// Event ids on the sim's wake-up service.
+pub mod wake_sim {
+    /// rt-control published the command for the current tick.
+    pub const COMMAND: usize = 1;
+    /// perception published the estimate for a frame.
+    pub const ESTIMATE: usize = 2;
+}
+
+/// Why a service or port could not be set up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ServiceError {
+    /// The instance name is empty, too long, or not `[a-z0-9_-]`.
+    #[error("instance name must be 1-{INSTANCE_MAX_LEN} characters of a-z, 0-9, '-' or '_'")]
+    InvalidInstance,
+    /// iceoryx2 refused to create the node.
+    #[error("cannot create iceoryx2 node: {0:?}")]
+    Node(NodeCreationFailure),
+    /// A publish-subscribe service could not be opened or created.
+    #[error("cannot open service {topic}: {error:?}")]
+    Topic {
+        topic: &'static str,
+        error: PublishSubscribeOpenOrCreateError,
+    },
+    /// An event service could not be opened or created.
+    #[error("cannot open event service {topic}: {error:?}")]
+    Event {
+        topic: &'static str,
+        error: EventOpenOrCreateError,
+    },
+    /// A publisher could not be created (e.g. another process holds it).
+    #[error("cannot create publisher: {0:?}")]
+    Publisher(PublisherCreateError),
+    /// A subscriber could not be created.
+    #[error("cannot create subscriber: {0:?}")]
+    Subscriber(SubscriberCreateError),
+    /// A notifier could not be created.
+    #[error("cannot create notifier: {0:?}")]
+    Notifier(NotifierCreateError),
+    /// A listener could not be created.
+    #[error("cannot create listener: {0:?}")]
+    Listener(ListenerCreateError),
+}
+
+impl From<PublisherCreateError> for ServiceError {
+    fn from(e: PublisherCreateError) -> Self {
+        ServiceError::Publisher(e)
+    }
+}
+impl From<SubscriberCreateError> for ServiceError {
+    fn from(e: SubscriberCreateError) -> Self {
+        ServiceError::Subscriber(e)
+    }
+}
+impl From<NotifierCreateError> for ServiceError {
+    fn from(e: NotifierCreateError) -> Self {
+        ServiceError::Notifier(e)
+    }
+}
+impl From<ListenerCreateError> for ServiceError {
+    fn from(e: ListenerCreateError) -> Self {
+        ServiceError::Listener(e)
+    }
+}
+
+/// The QoS of one publish-subscribe service.
+struct Qos {
+    history: usize,
+    buffer: usize,
+    publishers: usize,
+    subscribers: usize,
+    borrowed: usize,
+}
+
+/// One pour cell's namespace in shared memory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Instance {
+    name: String,
+}
+
+impl Instance {
+    /// The namespace `pour/<name>/`.
+    pub fn new(name: &str) -> Result<Instance, ServiceError> {
+        let ok = !name.is_empty()
+            && name.len() <= INSTANCE_MAX_LEN
+            && name
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_');
+        if ok {
+            Ok(Instance {
+                name: name.to_string(),
+            })
+        } else {
+            Err(ServiceError::InvalidInstance)
+        }
+    }
+
+    /// The instance name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Node name of a process of this instance, e.g. `rt-control@pour`.
+    pub fn node_name(&self, role: &str) -> String {
+        format!("{role}@{}", self.name)
+    }
+
+    /// Creates the node of process `role` (`pour-sim`, `perception`, ...).
+    /// Creating a node also removes what dead nodes left behind.
+    pub fn node(&self, role: &str) -> Result<Node<ipc::Service>, ServiceError> {
+        let name = NodeName::new(&self.node_name(role)).map_err(|_| ServiceError::InvalidInstance)?;
+        NodeBuilder::new()
+            .name(&name)
+            .create::<ipc::Service>()
+            .map_err(ServiceError::Node)
+    }
+
+    fn service_name(&self, topic: &str) -> Result<ServiceName, ServiceError> {
+        ServiceName::new(&format!("pour/{}/{topic}", self.name))
+            .map_err(|_| ServiceError::InvalidInstance)
+    }
+
+    fn topic<T: std::fmt::Debug + ZeroCopySend>(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: &'static str,
+        qos: Qos,
+    ) -> Result<Topic<T>, ServiceError> {
+        node.service_builder(&self.service_name(topic)?)
+            .publish_subscribe::<T>()
+            .history_size(qos.history)
+            .subscriber_max_buffer_size(qos.buffer)
+            .subscriber_max_borrowed_samples(qos.borrowed)
+            .max_publishers(qos.publishers)
+            .max_subscribers(qos.subscribers)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|error| ServiceError::Topic { topic, error })
+    }
+
+    fn wakeup(&self, node: &Node<ipc::Service>, topic: &'static str) -> Result<Wakeup, ServiceError> {
+        node.service_builder(&self.service_name(topic)?)
+            .event()
+            .max_notifiers(4)
+            .max_listeners(2)
+            .event_id_max_value(8)
+            .open_or_create()
+            .map_err(|error| ServiceError::Event { topic, error })
+    }
+
+    /// Camera frames, sim (or camera driver) to perception. Two buffered: a
+    /// slow reader gets the newest, never a queue of old frames.
+    pub fn camera_frames(&self, node: &Node<ipc::Service>) -> Result<Topic<CameraFrame>, ServiceError> {
+        let qos = Qos { history: 0, buffer: 2, publishers: 1, subscribers: 3, borrowed: 2 };
+        self.topic(node, "camera/frame", qos)
+    }
+
+    /// Level estimates, perception to rt-control (and launch, for reports).
+    /// Two publishers are allowed so that a second one is seen and refused
+    /// by validation rather than by a setup failure.
+    pub fn level_estimates(&self, node: &Node<ipc::Service>) -> Result<Topic<LevelEstimate>, ServiceError> {
+        let qos = Qos { history: 1, buffer: 256, publishers: 2, subscribers: 4, borrowed: 2 };
+        self.topic(node, "perception/level", qos)
+    }
+
+    /// Arm state, robot (pour-sim) to rt-control, every 1 ms tick.
+    pub fn arm_state(&self, node: &Node<ipc::Service>) -> Result<Topic<ArmState>, ServiceError> {
+        let qos = Qos { history: 1, buffer: 4, publishers: 1, subscribers: 2, borrowed: 2 };
+        self.topic(node, "arm/state", qos)
+    }
+
+    /// Joint commands, rt-control to robot (pour-sim), every 1 ms tick.
+    pub fn arm_command(&self, node: &Node<ipc::Service>) -> Result<Topic<ArmCommand>, ServiceError> {
+        let qos = Qos { history: 1, buffer: 4, publishers: 2, subscribers: 2, borrowed: 2 };
+        self.topic(node, "arm/command", qos)
+    }
+
+    /// Pour requests, launch to rt-control.
+    pub fn pour_requests(&self, node: &Node<ipc::Service>) -> Result<Topic<PourRequest>, ServiceError> {
+        let qos = Qos { history: 4, buffer: 8, publishers: 2, subscribers: 2, borrowed: 2 };
+        self.topic(node, "control/request", qos)
+    }
+
+    /// Controller status, rt-control to launch, every 10 ms of robot time.
+    pub fn controller_status(&self, node: &Node<ipc::Service>) -> Result<Topic<ControllerStatus>, ServiceError> {
+        let qos = Qos { history: 1, buffer: 1024, publishers: 1, subscribers: 3, borrowed: 2 };
+        self.topic(node, "control/status", qos)
+    }
+
+    /// Scale readings (and sim ground truth), pour-sim to launch, 100 Hz.
+    /// A deep buffer: the launcher picks the reading at an exact time.
+    pub fn scale_readings(&self, node: &Node<ipc::Service>) -> Result<Topic<ScaleReading>, ServiceError> {
+        let qos = Qos { history: 1, buffer: 4096, publishers: 1, subscribers: 3, borrowed: 2 };
+        self.topic(node, "sim/scale", qos)
+    }
+
+    /// Wakes rt-control: a new arm state is there.
+    pub fn wake_rt_control(&self, node: &Node<ipc::Service>) -> Result<Wakeup, ServiceError> {
+        self.wakeup(node, "wake/rt-control")
+    }
+
+    /// Wakes perception: a new frame is there.
+    pub fn wake_perception(&self, node: &Node<ipc::Service>) -> Result<Wakeup, ServiceError> {
+        self.wakeup(node, "wake/perception")
+    }
+
+    /// Wakes pour-sim: a command ([`wake_sim::COMMAND`]) or an estimate
+    /// ([`wake_sim::ESTIMATE`]) is there.
+    pub fn wake_sim(&self, node: &Node<ipc::Service>) -> Result<Wakeup, ServiceError> {
+        self.wakeup(node, "wake/sim")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn instance_name_valid_works() {
+        assert!(Instance::new("pour").is_ok());
+        assert!(Instance::new("test-water_40").is_ok());
+    }
+
+    #[test]
+    fn instance_name_invalid_fails() {
+        assert_eq!(Instance::new(""), Err(ServiceError::InvalidInstance));
+        assert_eq!(Instance::new("Pour"), Err(ServiceError::InvalidInstance));
+        assert_eq!(Instance::new("a/b"), Err(ServiceError::InvalidInstance));
+        assert_eq!(Instance::new(&"a".repeat(41)), Err(ServiceError::InvalidInstance));
+    }
+
+    #[test]
+    fn both_ends_open_the_same_services_works() {
+        let instance = Instance::new(&format!("st-{}", std::process::id())).unwrap();
+        let a = instance.node("a").unwrap();
+        let b = instance.node("b").unwrap();
+        let pa = instance.level_estimates(&a).unwrap();
+        let sb = instance.level_estimates(&b).unwrap();
+        let publisher = pa.publisher_builder().create().unwrap();
+        let subscriber = sb.subscriber_builder().create().unwrap();
+        publisher.send_copy(LevelEstimate::empty(7, 9)).unwrap();
+        let sample = subscriber.receive().unwrap().unwrap();
+        assert_eq!(sample.frame_seq, 7);
+        let frames = instance.camera_frames(&a).unwrap();
+        let events = instance.wake_sim(&b).unwrap();
+        drop((frames, events));
+    }
+}

@@ -1,0 +1,159 @@
+//! ControllerStatus: what rt-control is doing, published at 100 Hz.
+
+use iceoryx2::prelude::*;
+
+/// Stage of the pour (the paper's Algorithm 1).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Upright, no request.
+    Idle = 0,
+    /// Waiting for perception to confirm a transparent container.
+    PrePour = 1,
+    /// Rotating to the fixed initial angle, past the dead zone.
+    InitialPour = 2,
+    /// Closed loop: PID from level error to tilt.
+    Pouring = 3,
+    /// Liquid + foam above the target: holding the angle until foam settles.
+    HoldForFoam = 4,
+    /// Bringing the can upright.
+    Returning = 5,
+    /// Upright again; `outcome` says how the pour ended.
+    Finished = 6,
+}
+
+impl Stage {
+    /// The stage for a raw value; `None` for one this layout does not define.
+    pub fn from_u32(value: u32) -> Option<Stage> {
+        Some(match value {
+            0 => Stage::Idle,
+            1 => Stage::PrePour,
+            2 => Stage::InitialPour,
+            3 => Stage::Pouring,
+            4 => Stage::HoldForFoam,
+            5 => Stage::Returning,
+            6 => Stage::Finished,
+            _ => return None,
+        })
+    }
+
+    /// Lower-case name for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Idle => "idle",
+            Stage::PrePour => "pre-pour",
+            Stage::InitialPour => "initial-pour",
+            Stage::Pouring => "pouring",
+            Stage::HoldForFoam => "hold-for-foam",
+            Stage::Returning => "returning",
+            Stage::Finished => "finished",
+        }
+    }
+}
+
+/// How a pour ended (or `Pending` while it runs).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    Pending = 0,
+    /// The target level was reached.
+    Done = 1,
+    /// Stopped at the controller's own capacity limit, below the rim.
+    ContainerFull = 2,
+    /// The can ran dry before the target.
+    CanEmpty = 3,
+    /// Perception saw no container during the pre-pour checks.
+    NoContainer = 4,
+    /// The container is not transparent.
+    OpaqueContainer = 5,
+    /// No valid estimate within the deadline.
+    PerceptionTimeout = 6,
+    /// The request was malformed (target out of range, unknown kind).
+    InvalidRequest = 7,
+    /// The operator aborted.
+    Aborted = 8,
+    /// The robot (or sim) reported a fault.
+    RobotFault = 9,
+    /// The container disappeared during the pour.
+    ContainerLost = 10,
+}
+
+impl Outcome {
+    /// The outcome for a raw value; `None` for one this layout does not define.
+    pub fn from_u32(value: u32) -> Option<Outcome> {
+        Some(match value {
+            0 => Outcome::Pending,
+            1 => Outcome::Done,
+            2 => Outcome::ContainerFull,
+            3 => Outcome::CanEmpty,
+            4 => Outcome::NoContainer,
+            5 => Outcome::OpaqueContainer,
+            6 => Outcome::PerceptionTimeout,
+            7 => Outcome::InvalidRequest,
+            8 => Outcome::Aborted,
+            9 => Outcome::RobotFault,
+            10 => Outcome::ContainerLost,
+            _ => return None,
+        })
+    }
+
+    /// The name used in reports and `--json` (`done` or a named failure).
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Pending => "pending",
+            Outcome::Done => "done",
+            Outcome::ContainerFull => "container_full",
+            Outcome::CanEmpty => "can_empty",
+            Outcome::NoContainer => "no_container",
+            Outcome::OpaqueContainer => "opaque_container",
+            Outcome::PerceptionTimeout => "perception_timeout",
+            Outcome::InvalidRequest => "invalid_request",
+            Outcome::Aborted => "aborted",
+            Outcome::RobotFault => "robot_fault",
+            Outcome::ContainerLost => "container_lost",
+        }
+    }
+}
+
+/// rt-control's state, published every 10 ms of robot time.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pour::ControllerStatus")]
+pub struct ControllerStatus {
+    pub layout_version: u32,
+    /// A [`Stage`] as `u32`.
+    pub stage: u32,
+    /// The request this status is about (0: none yet).
+    pub request_id: u64,
+    /// Robot clock at this status, ns.
+    pub time_ns: u64,
+    /// An [`Outcome`] as `u32`.
+    pub outcome: u32,
+    /// Measured tilt of the can from vertical, rad.
+    pub tilt_rad: f32,
+    /// Tilt the shaper is heading for, rad.
+    pub tilt_goal_rad: f32,
+    /// Last level perception reported, fraction of container height.
+    pub liquid_level: f32,
+    /// Last foam top perception reported, fraction of container height.
+    pub foam_top_level: f32,
+    /// The controller's cylinder-model estimate of the volume poured so far
+    /// (the paper's analytic model at the current tilt), ml.
+    pub poured_volume_ml: f32,
+    /// Age of the last valid level estimate on the robot clock, ms.
+    pub estimate_age_ms: f32,
+    /// Time since the pour started (first tilt), ms of robot time.
+    pub pour_time_ms: f32,
+}
+
+impl ControllerStatus {
+    /// The stage; `None` for a value this layout does not define.
+    pub fn stage(&self) -> Option<Stage> {
+        Stage::from_u32(self.stage)
+    }
+
+    /// The outcome; `None` for a value this layout does not define.
+    pub fn outcome(&self) -> Option<Outcome> {
+        Outcome::from_u32(self.outcome)
+    }
+}
