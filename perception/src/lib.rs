@@ -1,1 +1,19 @@
+//! `perception`: finds the container in a camera frame and measures the
+//! liquid and foam levels in it, one `LevelEstimate` per frame.
+//!
+//! Classical backend: the container from its glass walls and rim, the
+//! contents by difference against an empty-container reference taken in
+//! pre-pour (as the paper's pre-pour check allows).
+//!
+//! Never depends on `sim` or `rt-control`: it meets them only through
+//! shared memory.
 
+pub mod container;
+pub mod estimator;
+pub mod frame;
+pub mod level;
+
+pub use container::{find_container, find_walls, ContainerView, Intrinsics};
+pub use estimator::Estimator;
+pub use frame::Rgb8;
+pub use level::{measure_levels, Levels};

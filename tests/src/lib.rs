@@ -1,1 +1,1 @@
-
+//! Whole-system tests of pour: see `tests/`.

@@ -1,0 +1,341 @@
+//! Finds a cylindrical or bowl-shaped container standing on the table, from
+//! its silhouette: glass walls are vertical lines of strong horizontal
+//! gradient; where they end are the centre rows of the rim and bottom
+//! ellipses; the rim's highlight and the base's dark ring give how flat
+//! those ellipses are (the camera looks down on them).
+
+use crate::Rgb8;
+
+/// A horizontal gradient above this (grey levels over 2 px) is an edge, not
+/// sensor noise (about 4 sigma of a D435's noise).
+const EDGE_GREY: f32 = 12.0;
+/// A wall is a column with an edge on at least this many rows.
+const WALL_MIN_ROWS: u32 = 25;
+/// Narrowest container we look for, px.
+const MIN_WIDTH_PX: usize = 20;
+
+/// Where the container is in the image, px (continuous coordinates: the
+/// centre of pixel row `i` is at `i + 0.5`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContainerView {
+    /// Outer left and right silhouette columns.
+    pub left_px: f32,
+    pub right_px: f32,
+    /// Centre row of the rim ellipse and of the inner-bottom ellipse.
+    pub rim_row_px: f32,
+    pub bottom_row_px: f32,
+    /// Half minor axis of the rim and bottom ellipses.
+    pub rim_half_minor_px: f32,
+    pub bottom_half_minor_px: f32,
+    /// The background is seen through it.
+    pub transparent: bool,
+}
+
+impl ContainerView {
+    /// Centre column.
+    pub fn centre_px(&self) -> f32 {
+        0.5 * (self.left_px + self.right_px)
+    }
+
+    /// Half width of the silhouette.
+    pub fn half_width_px(&self) -> f32 {
+        0.5 * (self.right_px - self.left_px)
+    }
+
+    /// Fraction of the container height of an edge seen at row `edge_px`,
+    /// from its back (`back = true`: the far side of a horizontal circle)
+    /// or its front.
+    ///
+    /// The back points of the rim, of the bottom and of a surface lie on one
+    /// vertical line of the wall. Its image is a perspective (not linear)
+    /// map of height, fixed by the camera's pitch; the pitch is the one at
+    /// which rim and bottom ellipses belong to circles of the same radius.
+    /// Without a pitch, rows are taken as linear in height.
+    pub fn fraction_of_edge(&self, edge_px: f32, back: bool, camera: &Intrinsics) -> f32 {
+        let sign = if back { -1.0 } else { 1.0 };
+        let rim = self.rim_row_px + sign * self.rim_half_minor_px;
+        let bottom = self.bottom_row_px + sign * self.bottom_half_minor_px;
+        match self.pitch_rad(camera) {
+            Some(pitch) => {
+                let t = |row: f32| camera.depression_rad(row, pitch).tan();
+                (t(bottom) - t(edge_px)) / (t(bottom) - t(rim))
+            }
+            None => (bottom - edge_px) / (bottom - rim),
+        }
+    }
+
+    /// The camera's pitch below the horizontal, rad, or `None` when the
+    /// ellipses do not fix it.
+    pub fn pitch_rad(&self, camera: &Intrinsics) -> Option<f32> {
+        let ratio = |centre: f32, half: f32, pitch: f32| {
+            let back = camera.depression_rad(centre - half, pitch).tan();
+            let front = camera.depression_rad(centre + half, pitch).tan();
+            (front - back) / (front + back)
+        };
+        let gap = |pitch: f32| {
+            ratio(self.rim_row_px, self.rim_half_minor_px, pitch)
+                - ratio(self.bottom_row_px, self.bottom_half_minor_px, pitch)
+        };
+        let (mut lo, mut hi) = (-0.2f32, 1.2f32);
+        if gap(lo).signum() == gap(hi).signum() {
+            return None;
+        }
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if gap(mid).signum() == gap(lo).signum() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
+    }
+
+    /// Same place within `tolerance_px` (the container did not move).
+    pub fn same_place(&self, other: &ContainerView, tolerance_px: f32) -> bool {
+        (self.left_px - other.left_px).abs() <= tolerance_px
+            && (self.right_px - other.right_px).abs() <= tolerance_px
+            && (self.rim_row_px - other.rim_row_px).abs() <= tolerance_px
+            && (self.bottom_row_px - other.bottom_row_px).abs() <= tolerance_px
+    }
+}
+
+/// The camera's intrinsics, px (a RealSense reports them; a D435 colour
+/// stream at 640x480 has a focal length of about 615 px).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    pub focal_px: f32,
+    pub cx_px: f32,
+    pub cy_px: f32,
+}
+
+impl Intrinsics {
+    /// A D435 colour stream's nominal intrinsics for a `width` x `height` image.
+    pub fn d435(width: usize, height: usize) -> Intrinsics {
+        Intrinsics {
+            focal_px: 615.0 * width as f32 / 640.0,
+            cx_px: width as f32 / 2.0,
+            cy_px: height as f32 / 2.0,
+        }
+    }
+
+    /// Angle below the horizontal of the ray through row `row_px`, for a
+    /// camera pitched down by `pitch_rad`.
+    pub fn depression_rad(&self, row_px: f32, pitch_rad: f32) -> f32 {
+        pitch_rad + ((row_px - self.cy_px) / self.focal_px).atan()
+    }
+}
+
+/// Buffers reused from frame to frame.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    column_edges: Vec<u32>,
+    rows: Vec<bool>,
+}
+
+/// The two walls of a container: cheap enough for every frame, and not
+/// disturbed by what is inside.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Walls {
+    /// Outer left and right silhouette columns, px.
+    pub left_px: f32,
+    pub right_px: f32,
+    /// Top and bottom ends of the wall lines, px.
+    pub top_px: f32,
+    pub bottom_px: f32,
+}
+
+impl Walls {
+    /// Same place within `tolerance_px`.
+    pub fn same_place(&self, other: &Walls, tolerance_px: f32) -> bool {
+        (self.left_px - other.left_px).abs() <= tolerance_px
+            && (self.right_px - other.right_px).abs() <= tolerance_px
+    }
+}
+
+/// Finds the walls, or `None` when no pair of walls is seen.
+pub fn find_walls(frame: &Rgb8, scratch: &mut Scratch) -> Option<Walls> {
+    let (w, h) = (frame.width, frame.height);
+    scratch.column_edges.clear();
+    scratch.column_edges.resize(w, 0);
+    for y in 0..h {
+        let row = &frame.pixels[y * w * 3..(y + 1) * w * 3];
+        let grey = |x: usize| {
+            let i = x * 3;
+            (f32::from(row[i]) + f32::from(row[i + 1]) + f32::from(row[i + 2])) / 3.0
+        };
+        let (mut prev, mut here) = (grey(0), grey(1));
+        for x in 1..w - 1 {
+            let next = grey(x + 1);
+            if (next - prev).abs() > EDGE_GREY {
+                scratch.column_edges[x] += 1;
+            }
+            prev = here;
+            here = next;
+        }
+    }
+    let is_wall = |x: usize| scratch.column_edges[x] >= WALL_MIN_ROWS;
+    let first = (0..w).find(|&x| is_wall(x))?;
+    let last = (0..w).rev().find(|&x| is_wall(x))?;
+    if last < first + MIN_WIDTH_PX {
+        return None;
+    }
+    let left_run_end = (first..w).find(|&x| !is_wall(x)).unwrap_or(w);
+    let right_run_start = (0..=last).rev().find(|&x| !is_wall(x)).map_or(0, |x| x + 1);
+    if right_run_start < left_run_end {
+        return None;
+    }
+    let (top_l, bottom_l) = wall_extent(frame, first..left_run_end, scratch)?;
+    let (top_r, bottom_r) = wall_extent(frame, right_run_start..last + 1, scratch)?;
+    let walls = Walls {
+        left_px: first as f32,
+        right_px: last as f32 + 1.0,
+        top_px: 0.5 * (top_l + top_r),
+        bottom_px: 0.5 * (bottom_l + bottom_r),
+    };
+    (walls.bottom_px > walls.top_px + MIN_WIDTH_PX as f32 * 0.5).then_some(walls)
+}
+
+/// Finds the container and its ellipses, or `None`. Needs the rim's
+/// highlight and the base's ring to be visible: run it on an empty
+/// container (the reference).
+pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerView> {
+    let walls = find_walls(frame, scratch)?;
+    let (top, bottom) = (walls.top_px, walls.bottom_px);
+    let (left, right) = (walls.left_px, walls.right_px);
+    let centre = 0.5 * (left + right);
+    let half_width = 0.5 * (right - left);
+    // The rim's highlight and the base's dark ring cross the centre column
+    // twice each: at the back and at the front of their ellipses.
+    let (rim_back, rim_front) = ellipse_crossings(frame, centre, top - 0.5 * half_width, top + 0.6 * half_width, true)?;
+    let (bottom_back, bottom_front) =
+        ellipse_crossings(frame, centre, bottom - 0.9 * half_width, bottom + 0.5 * half_width, false)?;
+    let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
+    let (bottom_row, bottom_b) = (0.5 * (bottom_back + bottom_front), 0.5 * (bottom_front - bottom_back));
+    if bottom_row < rim_row + MIN_WIDTH_PX as f32 * 0.5 {
+        return None;
+    }
+    let mut view = ContainerView {
+        left_px: left,
+        right_px: right,
+        rim_row_px: rim_row,
+        bottom_row_px: bottom_row,
+        rim_half_minor_px: rim_b,
+        bottom_half_minor_px: bottom_b,
+        transparent: false,
+    };
+    view.transparent = looks_transparent(frame, &view);
+    Some(view)
+}
+
+/// First and last row (continuous) of the longest run of edge rows in the
+/// wall's columns, allowing gaps of a few rows.
+fn wall_extent(frame: &Rgb8, columns: std::ops::Range<usize>, scratch: &mut Scratch) -> Option<(f32, f32)> {
+    let (w, h) = (frame.width, frame.height);
+    scratch.rows.clear();
+    scratch.rows.resize(h, false);
+    for y in 0..h {
+        scratch.rows[y] = columns.clone().any(|x| {
+            x >= 1 && x + 1 < w && (frame.grey(x + 1, y) - frame.grey(x - 1, y)).abs() > EDGE_GREY
+        });
+    }
+    const GAP: usize = 3;
+    let (mut best, mut start, mut last_on, mut gap) = ((0, 0), None, 0, 0);
+    for y in 0..h {
+        if scratch.rows[y] {
+            if start.is_none() {
+                start = Some(y);
+            }
+            last_on = y;
+            gap = 0;
+        } else if let Some(s) = start {
+            gap += 1;
+            if gap > GAP {
+                if last_on - s > best.1 - best.0 {
+                    best = (s, last_on);
+                }
+                start = None;
+            }
+        }
+    }
+    if let Some(s) = start {
+        if last_on - s > best.1 - best.0 {
+            best = (s, last_on);
+        }
+    }
+    (best.1 > best.0 + WALL_MIN_ROWS as usize / 2).then_some((best.0 as f32, best.1 as f32 + 1.0))
+}
+
+/// Rows where a thin bright (`bright`) or dark line crosses the centre
+/// column twice between rows `from` and `to`: the two strongest ridges at
+/// least a few rows apart, top first, to sub-pixel precision.
+fn ellipse_crossings(frame: &Rgb8, centre_x: f32, from: f32, to: f32, bright: bool) -> Option<(f32, f32)> {
+    let xc = centre_x as usize;
+    let x0 = xc.saturating_sub(2);
+    let x1 = (xc + 2).min(frame.width - 1);
+    let profile = |y: usize| -> f32 { (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32 };
+    let ridge = |y: usize| -> f32 {
+        let r = profile(y) - 0.5 * (profile(y - 3) + profile(y + 3));
+        if bright {
+            r
+        } else {
+            -r
+        }
+    };
+    let y0 = (from.max(4.0)) as usize;
+    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(5));
+    if y1 <= y0 + 6 {
+        return None;
+    }
+    const MIN_RIDGE_GREY: f32 = 6.0;
+    const MIN_APART_ROWS: usize = 4;
+    let peaks = |skip: Option<usize>| {
+        (y0..y1)
+            .filter(|&y| skip.is_none_or(|s| y.abs_diff(s) >= MIN_APART_ROWS))
+            .map(|y| (y, ridge(y)))
+            .filter(|&(y, r)| r > MIN_RIDGE_GREY && r >= ridge(y - 1) && r >= ridge(y + 1))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(y, _)| y)
+    };
+    let first = peaks(None)?;
+    let second = peaks(Some(first))?;
+    let at = |y: usize| y as f32 + 0.5 + subpixel(ridge(y - 1), ridge(y), ridge(y + 1));
+    let (a, b) = (at(first.min(second)), at(first.max(second)));
+    Some((a, b))
+}
+
+/// Peak offset of a parabola through three samples, in (-0.5, 0.5).
+fn subpixel(before: f32, at: f32, after: f32) -> f32 {
+    let denom = before - 2.0 * at + after;
+    if denom.abs() < 1e-6 {
+        0.0
+    } else {
+        (0.5 * (before - after) / denom).clamp(-0.5, 0.5)
+    }
+}
+
+/// A glass shows the background through it: its inside looks like the
+/// table and wall beside it. An opaque body does not.
+fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
+    let y0 = (view.rim_row_px + view.rim_half_minor_px + 3.0).max(0.0) as usize;
+    let y1 = (view.bottom_row_px - view.bottom_half_minor_px - 3.0).max(0.0) as usize;
+    let xc = view.centre_px();
+    let a = view.half_width_px();
+    let inner = ((xc - a / 3.0) as usize, (xc + a / 3.0) as usize);
+    let left_out = (view.left_px as usize).saturating_sub(16)..(view.left_px as usize).saturating_sub(6);
+    let right_out = (view.right_px as usize + 6).min(frame.width - 1)..(view.right_px as usize + 16).min(frame.width - 1);
+    let (mut diff, mut rows) = (0.0, 0);
+    for y in (y0..y1.min(frame.height)).step_by(2) {
+        let mean = |xs: std::ops::Range<usize>| {
+            let n = xs.len().max(1) as f32;
+            xs.map(|x| frame.grey(x, y)).sum::<f32>() / n
+        };
+        let inside = mean(inner.0..inner.1);
+        let outside = 0.5 * (mean(left_out.clone()) + mean(right_out.clone()));
+        if outside > 1.0 {
+            diff += (inside - outside).abs() / outside;
+            rows += 1;
+        }
+    }
+    rows > 0 && diff / rows as f32 <= 0.25
+}

@@ -1,0 +1,148 @@
+//! One LevelEstimate per frame: container check, empty-container reference
+//! and levels, with all buffers allocated once.
+
+use crate::container::{self, find_container, find_walls, ContainerView, Intrinsics, Walls};
+use crate::level::{self, measure_levels};
+use crate::Rgb8;
+use shared_types::LevelEstimate;
+
+/// Frames of a still, empty container averaged into the reference.
+const REFERENCE_FRAMES: usize = 4;
+/// A container that moved more than this is another scene: new reference.
+const MOVED_PX: f32 = 4.0;
+
+/// Turns frames into estimates.
+#[derive(Debug)]
+pub struct Estimator {
+    container_scratch: container::Scratch,
+    level_scratch: level::Scratch,
+    /// Sum of the frames gathered for the reference so far.
+    gathering: Vec<u32>,
+    gathered: usize,
+    gathering_walls: Option<Walls>,
+    reference: Vec<u8>,
+    reference_size: (usize, usize),
+    view: Option<ContainerView>,
+    /// The walls as seen in the reference.
+    walls: Option<Walls>,
+    /// Camera intrinsics; `None`: a D435's nominal ones for the frame size.
+    intrinsics: Option<Intrinsics>,
+}
+
+impl Default for Estimator {
+    fn default() -> Self {
+        Estimator::new()
+    }
+}
+
+impl Estimator {
+    /// An estimator that has no reference yet.
+    pub fn new() -> Estimator {
+        Estimator {
+            container_scratch: container::Scratch::default(),
+            level_scratch: level::Scratch::default(),
+            gathering: Vec::new(),
+            gathered: 0,
+            gathering_walls: None,
+            reference: Vec::new(),
+            reference_size: (0, 0),
+            view: None,
+            walls: None,
+            intrinsics: None,
+        }
+    }
+
+    /// Uses these camera intrinsics instead of a D435's nominal ones.
+    pub fn with_intrinsics(mut self, intrinsics: Intrinsics) -> Estimator {
+        self.intrinsics = Some(intrinsics);
+        self
+    }
+
+    /// The container as seen in the reference, once there is one.
+    pub fn view(&self) -> Option<&ContainerView> {
+        self.view.as_ref()
+    }
+
+    /// Forgets the reference (a new, empty container will be shown).
+    pub fn reset(&mut self) {
+        self.view = None;
+        self.walls = None;
+        self.gathered = 0;
+        self.gathering_walls = None;
+    }
+
+    /// The estimate for one frame.
+    pub fn estimate(&mut self, frame: &Rgb8, frame_seq: u64, capture_time_ns: u64) -> LevelEstimate {
+        let mut out = LevelEstimate::empty(frame_seq, capture_time_ns);
+        let Some(seen) = find_walls(frame, &mut self.container_scratch) else {
+            // Nothing there: whatever comes next is a new container.
+            self.reset();
+            out.confidence = 0.7;
+            return out;
+        };
+        out.container_present = true;
+        if self.view.is_some() && (frame.width, frame.height) != self.reference_size {
+            self.reset();
+        }
+        if self.walls.is_some_and(|w| !w.same_place(&seen, MOVED_PX)) {
+            // Moved: a different container or placement.
+            self.reset();
+        }
+        let Some(view) = self.view else {
+            self.gather(frame, &seen);
+            out.container_transparent = self.view.is_some_and(|v| v.transparent);
+            out.flags |= LevelEstimate::FLAG_NO_REFERENCE;
+            out.confidence = 0.5;
+            return out;
+        };
+        out.container_transparent = view.transparent;
+        if !view.transparent {
+            // The contents of an opaque container cannot be seen.
+            out.confidence = 0.8;
+            return out;
+        }
+        let Some(reference) = Rgb8::new(frame.width, frame.height, &self.reference) else {
+            out.flags |= LevelEstimate::FLAG_NO_REFERENCE;
+            return out;
+        };
+        let camera = self.intrinsics.unwrap_or_else(|| Intrinsics::d435(frame.width, frame.height));
+        let levels = measure_levels(&reference, frame, &view, &camera, &mut self.level_scratch);
+        out.flags |= LevelEstimate::FLAG_LEVEL_VALID;
+        if levels.foam_seen {
+            out.flags |= LevelEstimate::FLAG_FOAM_SEEN;
+        }
+        out.liquid_level = levels.liquid.clamp(0.0, 1.4);
+        out.foam_top_level = levels.foam_top.clamp(out.liquid_level, 1.4);
+        out.confidence = levels.confidence;
+        out
+    }
+
+    /// Adds a frame to the reference when the container stands still.
+    fn gather(&mut self, frame: &Rgb8, seen: &Walls) {
+        let bytes = frame.width * frame.height * 3;
+        let still = self.gathering_walls.is_some_and(|v| v.same_place(seen, 1.5));
+        if !still || self.gathered == 0 {
+            self.gathering.clear();
+            self.gathering.resize(bytes, 0);
+            self.gathered = 0;
+            self.gathering_walls = Some(*seen);
+        }
+        for (sum, &p) in self.gathering.iter_mut().zip(&frame.pixels[..bytes]) {
+            *sum += u32::from(p);
+        }
+        self.gathered += 1;
+        if self.gathered < REFERENCE_FRAMES {
+            return;
+        }
+        let n = self.gathered as u32;
+        self.reference.clear();
+        self.reference.extend(self.gathering.iter().map(|&s| ((s + n / 2) / n) as u8));
+        self.reference_size = (frame.width, frame.height);
+        // The geometry from the averaged (less noisy) reference.
+        let reference = Rgb8 { width: frame.width, height: frame.height, pixels: &self.reference };
+        self.view = find_container(&reference, &mut self.container_scratch);
+        self.walls = self.view.is_some().then_some(*seen);
+        self.gathered = 0;
+        self.gathering_walls = None;
+    }
+}
