@@ -37,7 +37,14 @@ pub struct Scratch {
     band_ratio: Vec<f32>,
     band_chroma: Vec<f32>,
     change: Vec<f32>,
+    ratio: Vec<f32>,
     foam: Vec<bool>,
+}
+
+impl Scratch {
+    fn ratio_at(&self, y: usize) -> f32 {
+        self.ratio.get(y).copied().unwrap_or(1.0)
+    }
 }
 
 /// The back edge of the topmost surface, continuous row, and a confidence.
@@ -46,7 +53,7 @@ pub struct Scratch {
 /// the change ramps up from nothing as the path through the liquid grows
 /// (slowly for a clear drink, fast for a dark one). The edge is where that
 /// ramp, extended upward as a straight line, meets the noise floor.
-fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32, f32) {
+fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32, f32, usize) {
     // The ramp's tail above the changed region, and the noise floor above it.
     const TAIL_ABOVE_FLOOR: f32 = 4.0;
     let floor_rows = y_top..top.saturating_sub(3).max(y_top);
@@ -75,6 +82,9 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         median(&mut inside)
     };
     let confidence = ((plateau - floor) / (2.0 * CHANGED_SUM)).clamp(0.0, 1.0);
+    // Rows from the first faint change to half way up the plateau.
+    let half_way = floor + 0.5 * (plateau - floor);
+    let ramp_rows = (start..=y_bottom).take_while(|&y| change[y] < half_way).count();
     // The straight part of the ramp, well above the noise and below the
     // plateau's bend, extended to no change at all (the noise floor hides
     // the first faint rows of a clear drink).
@@ -99,14 +109,14 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         if slope > 0.0 {
             let intercept = (sd - slope * sy) / n;
             let edge = -intercept / slope;
-            return (edge.clamp(start as f32 - 24.0, start as f32 + 1.0), confidence);
+            return (edge.clamp(start as f32 - 24.0, start as f32 + 1.0), confidence, ramp_rows);
         }
     }
     // A sharp edge (dark drink, foam): the first changed row's top, moved
     // by how far it changed.
     let first = change[start];
     let f = ((first - floor) / (plateau - floor).max(1.0)).clamp(0.0, 1.0);
-    (start as f32 + 1.0 - f, confidence)
+    (start as f32 + 1.0 - f, confidence, ramp_rows)
 }
 
 fn median(values: &mut [f32]) -> f32 {
@@ -144,10 +154,12 @@ pub fn measure_levels(
     let x0 = (xc - 0.45 * a).max(0.0) as usize;
     let x1 = ((xc + 0.45 * a) as usize).min(frame.width - 1);
     scratch.change.clear();
+    scratch.ratio.clear();
     scratch.foam.clear();
     for y in 0..h {
         if y < y_top || y > y_bottom {
             scratch.change.push(0.0);
+            scratch.ratio.push(1.0);
             scratch.foam.push(false);
             continue;
         }
@@ -172,6 +184,7 @@ pub fn measure_levels(
         // only a larger gain counts as foam.
         let foam = change > CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
         scratch.change.push(change);
+        scratch.ratio.push(ratio);
         scratch.foam.push(foam);
     }
     // Walk up from the bottom front edge to the top of the changed region.
@@ -200,7 +213,7 @@ pub fn measure_levels(
     let Some(top) = top else {
         return Levels { confidence: 0.8, ..Levels::default() };
     };
-    let (top_edge, confidence) = back_edge(&scratch.change, top, y_top, y_bottom);
+    let (top_edge, confidence, ramp_rows) = back_edge(&scratch.change, top, y_top, y_bottom);
     // Foam: a block of foam rows from the top down.
     // The first row or two may be the ramp at the foam's edge.
     let foam_start = (top..(top + 3).min(y_bottom)).find(|&y| scratch.foam[y]).unwrap_or(top);
@@ -219,7 +232,22 @@ pub fn measure_levels(
     let foam_rows = foam_end - foam_start;
     let top_fraction = view.fraction_of_edge(top_edge, true, camera).max(0.0);
 
-    if foam_rows >= 2 && foam_end < y_bottom {
+    // Seen from above, foam covers the whole surface ellipse: from the back
+    // of its top to the front of the liquid is at least the ellipse's minor
+    // axis. A shorter block is thin, half-transparent foam on the surface.
+    let half_minor = view.bottom_half_minor_px + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
+    let thin_foam = (foam_rows as f32) < 1.6 * half_minor;
+    // A dark drink's back edge ramps up over several rows (the path through
+    // the liquid grows from nothing); a step is its front edge, seen below
+    // a thin foam that looks like the background behind it.
+    let dark = scratch.ratio_at(top + 3) < 0.6;
+    if foam_rows < 2 && dark && ramp_rows <= 2 {
+        let liquid = view.fraction_of_edge(top_edge, false, camera).max(0.0);
+        return Levels { liquid, foam_top: liquid, foam_seen: true, confidence: confidence * 0.7 };
+    }
+    if foam_rows >= 2 && thin_foam {
+        Levels { liquid: top_fraction, foam_top: top_fraction, foam_seen: true, confidence }
+    } else if foam_rows >= 2 && foam_end < y_bottom {
         let liquid = view.fraction_of_edge(foam_end as f32, false, camera).clamp(0.0, top_fraction);
         Levels { liquid, foam_top: top_fraction, foam_seen: true, confidence }
     } else if foam_rows >= 2 {

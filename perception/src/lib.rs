@@ -12,6 +12,7 @@ pub mod container;
 pub mod estimator;
 pub mod frame;
 pub mod level;
+pub mod node;
 
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;

@@ -1,0 +1,61 @@
+//! The perception process: frames in, estimates out, over iceoryx2. Blocks
+//! on the wake-up event between frames (never busy-polls).
+
+use crate::container::Intrinsics;
+use crate::{Estimator, Rgb8};
+use anyhow::{Context, Result};
+use iceoryx2::prelude::*;
+use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
+use shared_types::{Instance, SequenceCheck, Validate};
+use std::time::{Duration, Instant};
+
+/// How long to block on the wake-up event before looking at signals again.
+const WAIT: Duration = Duration::from_millis(100);
+
+/// Runs until SIGTERM or SIGINT.
+pub fn run(instance: &str, focal_px: f32) -> Result<()> {
+    quiet_iceoryx2_log();
+    let instance = Instance::new(instance)?;
+    let node = instance.node("perception")?;
+    let frames = instance.camera_frames(&node)?.subscriber_builder().create()?;
+    let estimates = instance.level_estimates(&node)?.publisher_builder().create()?;
+    let wake_me = instance.wake_perception(&node)?.listener_builder().create()?;
+    let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
+    let mut estimator = None::<Estimator>;
+    let mut sequence = SequenceCheck::new();
+    let mut refused = 0u64;
+    loop {
+        if node.wait(Duration::ZERO).is_err() {
+            return Ok(());
+        }
+        if wait_wakeup(&wake_me, WAIT).map_err(|e| anyhow::anyhow!("waiting for frames: {e:?}"))? == Woken::Interrupted {
+            continue;
+        }
+        // Only the newest frame matters; older ones are dropped.
+        let mut newest = None;
+        while let Some(sample) = frames.receive().context("receiving a frame")? {
+            newest = Some(sample);
+        }
+        let Some(frame) = newest else { continue };
+        let started = Instant::now();
+        if let Err(why) = frame.validate().and_then(|()| sequence.accept(frame.seq)) {
+            refused += 1;
+            if refused.is_power_of_two() {
+                eprintln!("perception: refused frame {} ({why}); {refused} so far", frame.seq);
+            }
+            continue;
+        }
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let Some(image) = Rgb8::new(w, h, frame.pixels()) else { continue };
+        let estimator = estimator.get_or_insert_with(|| {
+            Estimator::new().with_intrinsics(Intrinsics { focal_px, cx_px: w as f32 / 2.0, cy_px: h as f32 / 2.0 })
+        });
+        let mut estimate = estimator.estimate(&image, frame.seq, frame.capture_time_ns);
+        drop(frame);
+        estimate.processing_time_us = started.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;
+        estimates.send_copy(estimate).context("publishing an estimate")?;
+        wake_sim
+            .notify_with_custom_event_id(EventId::new(wake_sim::ESTIMATE))
+            .context("waking pour-sim")?;
+    }
+}
