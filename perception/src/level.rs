@@ -11,11 +11,13 @@
 use crate::container::Intrinsics;
 use crate::{ContainerView, Rgb8};
 
-/// A row changed when the median over the centre band of the summed
-/// absolute RGB difference exceeds this (sensor noise gives about 5).
-const CHANGED_SUM: f32 = 30.0;
+/// A row changed when the 70th percentile over the centre band of the
+/// summed absolute RGB difference exceeds this (sensor noise of 2 grey
+/// levels gives about 7), or `NOISE_FACTOR` times the frame's noise floor.
+const CHANGED_SUM: f32 = 16.0;
+const NOISE_FACTOR: f32 = 2.5;
 /// Unchanged rows in a row that end the changed region.
-const GAP_ROWS: usize = 4;
+const GAP_ROWS: usize = 8;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -119,6 +121,15 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     (start as f32 + 1.0 - f, confidence, ramp_rows)
 }
 
+fn percentile(values: &mut [f32], q: f32) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let k = ((values.len() - 1) as f32 * q) as usize;
+    values.select_nth_unstable_by(k, f32::total_cmp);
+    values[k]
+}
+
 fn median(values: &mut [f32]) -> f32 {
     if values.is_empty() {
         return 0.0;
@@ -175,23 +186,32 @@ pub fn measure_levels(
             scratch.band_ratio.push(fg / rg.max(1.0));
             scratch.band_chroma.push(chroma(f) - chroma(r));
         }
-        let change = median(&mut scratch.band);
+        // The 70th percentile: a clear drink shows as a refracted (shifted)
+        // background that differs at most, not all, pixels of a row, while
+        // the stream covers too few of them to matter.
+        let strong = percentile(&mut scratch.band, 0.5);
+        let change = if strong > 4.0 * CHANGED_SUM { strong } else { percentile(&mut scratch.band, 0.7) };
         let ratio = median(&mut scratch.band_ratio);
         let chroma_gain = median(&mut scratch.band_chroma);
         // Foam is opaque and bright: brighter than what was behind it, or
         // as bright but with its own (cream) colour. Liquid darkens or tints.
         // A clear drink brightens a dark table by its tint (about 1.1), so
         // only a larger gain counts as foam.
-        let foam = change > CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
+        let foam = change > 2.0 * CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
         scratch.change.push(change);
         scratch.ratio.push(ratio);
         scratch.foam.push(foam);
     }
     // Walk up from the bottom front edge to the top of the changed region.
-    let changed = |y: usize| scratch.change[y] > CHANGED_SUM;
+    scratch.band.clear();
+    scratch.band.extend_from_slice(&scratch.change[y_top..=y_bottom]);
+    let noise_floor = percentile(&mut scratch.band, 0.1);
+    let threshold = CHANGED_SUM.max(NOISE_FACTOR * noise_floor);
+    let changed = |y: usize| scratch.change[y] > threshold;
     let start = ((view.bottom_row_px + view.bottom_half_minor_px - 2.0) as usize).clamp(y_top, y_bottom);
     // The lowest two changed rows in a row start the region; from there
-    // up, a few unchanged rows end it.
+    // up, a run of unchanged rows ends it (shorter gaps are a stretch of
+    // background that refraction happens not to shift, or the stream).
     let mut y = start;
     while y > y_top && !(changed(y) && changed(y - 1)) {
         y -= 1;

@@ -30,6 +30,9 @@ pub struct ScaleReading {
     pub truth_in_flight_ml: f32,
     /// Liquid that missed or overflowed the container, ml.
     pub truth_spill_ml: f32,
+    /// Liquid that clung to the can and ran down its outside (slow
+    /// streams), ml; not part of `truth_spill_ml`.
+    pub truth_dribble_ml: f32,
     /// Tilt of the can from vertical, rad.
     pub truth_tilt_rad: f32,
     /// A container is on the scale.

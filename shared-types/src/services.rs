@@ -8,7 +8,7 @@
 use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
 use crate::ScaleReading;
 use iceoryx2::node::NodeCreationFailure;
-use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::listener::{ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::NotifierCreateError;
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
@@ -96,6 +96,35 @@ struct Qos {
     publishers: usize,
     subscribers: usize,
     borrowed: usize,
+}
+
+/// How a wait on a wake-up event ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Woken {
+    /// Notified, or the timeout passed: look at the samples.
+    Look,
+    /// A signal (SIGINT, SIGTERM) interrupted the wait: look at termination.
+    Interrupted,
+}
+
+/// Blocks on `listener` for at most `timeout`. A signal is not an error:
+/// it ends the wait with [`Woken::Interrupted`].
+pub fn wait_wakeup(
+    listener: &iceoryx2::port::listener::Listener<ipc::Service>,
+    timeout: std::time::Duration,
+) -> Result<Woken, ListenerWaitError> {
+    match listener.timed_wait(|_| {}, timeout) {
+        Ok(_) => Ok(Woken::Look),
+        Err(ListenerWaitError::InterruptSignal) => Ok(Woken::Interrupted),
+        Err(e) => Err(e),
+    }
+}
+
+/// Quiets iceoryx2's own log (a missing config file is not worth a
+/// warning: the defaults are what this project uses) unless `IOX2_LOG_LEVEL`
+/// asks for more.
+pub fn quiet_iceoryx2_log() {
+    iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
 }
 
 /// One pour cell's namespace in shared memory.

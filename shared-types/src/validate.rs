@@ -160,6 +160,7 @@ impl Validate for ScaleReading {
             ("truth_can_ml", self.truth_can_ml),
             ("truth_in_flight_ml", self.truth_in_flight_ml),
             ("truth_spill_ml", self.truth_spill_ml),
+            ("truth_dribble_ml", self.truth_dribble_ml),
         ] {
             finite_in(name, v, -1.0, 100_000.0)?;
         }

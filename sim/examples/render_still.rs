@@ -25,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         } else {
             [60, 25, 15]
         },
-        translucency: if args.get(4).is_some() { 0.8 } else { 0.05 },
+        translucency: if args.get(4).is_some() { 0.97 } else { 0.05 },
         foam_rgb: [215, 195, 160],
         stream: Some(Stream {
             x_m: -0.01,

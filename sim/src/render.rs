@@ -131,6 +131,12 @@ pub struct Scene {
 
 /// Path length through liquid at which `Scene::translucency` is given, m.
 pub const LIQUID_REFERENCE_PATH_M: f64 = 0.07;
+/// Refractive index of the drinks (water-like).
+const LIQUID_REFRACTIVE_INDEX: f64 = 1.333;
+/// Path in liquid past which a ray shows the refracted background, m.
+const REFRACTION_FULL_M: f32 = 0.004;
+/// Reflectance of a water surface at normal incidence ((n-1)/(n+1))^2.
+const SURFACE_R0: f32 = 0.02;
 /// Foam is nearly opaque: light through this much foam drops to 1/e.
 const FOAM_EXTINCTION_M: f64 = 0.0015;
 
@@ -152,6 +158,8 @@ struct CavityRay {
     dx: f32,
     dy: f32,
     dz: f32,
+    /// The background as seen through a container full of liquid.
+    refracted: [f32; 3],
 }
 
 /// Renders frames for one camera and one container.
@@ -163,6 +171,8 @@ pub struct Renderer {
     cavity: Vec<CavityRay>,
     look: Option<ContainerLook>,
     camera: Camera,
+    /// What a liquid surface reflects: the lit room above the back wall.
+    sky: [f32; 3],
     noise: Vec<i8>,
     rng: Pcg64Mcg,
 }
@@ -253,12 +263,20 @@ impl Renderer {
             for u in 0..width {
                 let dir = camera.ray(u as f64 + 0.5, v as f64 + 0.5);
                 let index = v * width + u;
-                base[index] = background(config, camera.pos, dir);
+                let plain = background(config, camera.pos, dir);
+                base[index] = plain;
                 if let Some(look) = container {
-                    if let Some(ray) = trace_cavity(look, camera.pos, dir, index as u32) {
+                    shade_glass(look, camera.pos, dir, &mut base[index]);
+                    if let Some(mut ray) = trace_cavity(look, camera.pos, dir, index as u32) {
+                        // What the glass does to the light applies to the
+                        // refracted view as well.
+                        let seen = refracted_background(config, look, camera.pos, dir, &ray);
+                        for c in 0..3 {
+                            let keep = if plain[c] > 1.0 { base[index][c] / plain[c] } else { 1.0 };
+                            ray.refracted[c] = seen[c] * keep;
+                        }
                         cavity.push(ray);
                     }
-                    shade_glass(look, camera.pos, dir, &mut base[index]);
                 }
             }
         }
@@ -302,6 +320,7 @@ impl Renderer {
             cavity,
             look: container.cloned(),
             camera,
+            sky: config.wall_rgb.map(|c| f32::from(c) * 1.1),
             noise,
             rng,
         }
@@ -372,7 +391,10 @@ impl Renderer {
             let t = (ln_translucency * len_liquid).exp();
             let a_foam = 1.0 - (-len_foam / FOAM_EXTINCTION_M as f32).exp();
             let i = ray.index as usize;
-            let bg = self.base[i];
+            // Through a few mm of liquid the background is seen refracted.
+            let w = (len_liquid / REFRACTION_FULL_M).min(1.0);
+            let plain = self.base[i];
+            let bg = [0, 1, 2].map(|c| plain[c] * (1.0 - w) + ray.refracted[c] * w);
             // The meniscus: a bright line where the surface meets the wall.
             let mut meniscus = 0.0;
             if liquid > 0.0 && liquid < rim_m && ray.dz.abs() > 1e-4 && foam - liquid < 0.002 {
@@ -383,9 +405,20 @@ impl Renderer {
                 let edge = ((x * x + y * y).sqrt() / r_wall - 1.0).abs();
                 meniscus = (1.0 - edge / 0.03).max(0.0) * 0.35;
             }
+            // Looking down through the surface, part of the light is the
+            // room reflected off it (Fresnel, Schlick's approximation):
+            // a sheen over the whole surface ellipse.
+            let crosses_surface = ray.dz < 0.0 && ray.z_lo < liquid && liquid < ray.z_hi;
+            let reflect = if crosses_surface {
+                let cos_i = (-ray.dz).clamp(0.0, 1.0);
+                SURFACE_R0 + (1.0 - SURFACE_R0) * (1.0 - cos_i).powi(5)
+            } else {
+                0.0
+            };
             for c in 0..3 {
                 let through = bg[c] * t + liquid_rgb[c] * (1.0 - t);
-                let mut value = foam_rgb[c] * a_foam + through * (1.0 - a_foam);
+                let surface = through * (1.0 - reflect) + self.sky[c] * reflect;
+                let mut value = foam_rgb[c] * a_foam + surface * (1.0 - a_foam);
                 value += (255.0 - value) * meniscus;
                 let noisy = value * gain + f32::from(noise[i * 3 + c]);
                 out[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
@@ -455,7 +488,9 @@ fn background(config: &CameraConfig, origin: [f64; 3], dir: [f64; 3]) -> [f32; 3
         let x = origin[0] + t_table * dir[0];
         let y = origin[1] + t_table * dir[1];
         // Wood grain: slow stripes across x, darker toward the wall.
-        let grain = 1.0 + 0.05 * (x * 90.0 + (y * 13.0).sin() * 2.0).sin();
+        let grain = 1.0
+            + 0.10 * (x * 90.0 + (y * 13.0).sin() * 2.0).sin()
+            + 0.05 * (x * 410.0 + (y * 37.0).sin() * 3.0).sin();
         let depth = 1.0 - 0.15 * ((y + 0.3) / 0.8).clamp(0.0, 1.0);
         config
             .table_rgb
@@ -530,7 +565,33 @@ fn trace_cavity(look: &ContainerLook, o: [f64; 3], d: [f64; 3], index: u32) -> O
         dx: d[0] as f32,
         dy: d[1] as f32,
         dz: d[2] as f32,
+        refracted: [0.0; 3],
     })
+}
+
+/// The background seen along a ray that crosses the container full of
+/// liquid: the liquid column is a cylindrical lens, so in the horizontal
+/// plane the ray turns toward the axis by `2 (asin s - asin(s / n))`, `s`
+/// its offset from the axis over the radius; it leaves at the back wall.
+fn refracted_background(config: &CameraConfig, look: &ContainerLook, o: [f64; 3], d: [f64; 3], ray: &CavityRay) -> [f32; 3] {
+    let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    if horizontal < 1e-9 {
+        return background(config, o, d);
+    }
+    let (hx, hy) = (d[0] / horizontal, d[1] / horizontal);
+    let z_mid = 0.5 * f64::from(ray.z_lo + ray.z_hi);
+    let radius = look.radius_m(z_mid).max(1e-6);
+    let offset = o[0] * hy - o[1] * hx;
+    let s = (offset / radius).clamp(-0.999, 0.999);
+    let turn = 2.0 * (s.asin() - (s / LIQUID_REFRACTIVE_INDEX).asin());
+    let (sin_t, cos_t) = turn.sin_cos();
+    let (nx, ny) = (hx * cos_t - hy * sin_t, hx * sin_t + hy * cos_t);
+    // Leave where the straight ray leaves the cavity.
+    let t_in = (f64::from(ray.z_lo) - o[2]) / d[2];
+    let t_out = if d[2].abs() > 1e-9 { t_in.max((f64::from(ray.z_hi) - o[2]) / d[2]) } else { 0.0 };
+    let t_exit = if t_out.is_finite() && t_out > 0.0 { t_out } else { 0.0 };
+    let exit = [o[0] + t_exit * d[0], o[1] + t_exit * d[1], o[2] + t_exit * d[2]];
+    background(config, exit, [nx * horizontal, ny * horizontal, d[2]])
 }
 
 /// Glass walls: dark at grazing angles (Fresnel reflection sends the

@@ -9,7 +9,8 @@ fn main() {
     let seed: u64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
     let perturb: u64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0);
     let run = tests::twin::run(drink, container, target, seed, perturb, rt_control::ControllerConfig::default());
-    for s in run.trace.iter().step_by(5) {
+    let every: usize = std::env::var("TWIN_EVERY").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    for s in run.trace.iter().step_by(every) {
         println!(
             "{:6.1} {:<13} tilt {:5.1} vision {:5.3}/{:5.3} truth {:5.3}/{:5.3} flow {:5.1} spill {:4.1}",
             s.time_s, s.stage.name(), s.tilt_deg, s.vision_level, s.vision_foam, s.truth_level, s.truth_foam, s.outflow_ml_s, s.spill_ml

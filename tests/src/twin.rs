@@ -67,7 +67,11 @@ pub fn run(drink: &str, container: &str, target: f64, seed: u64, perturb: u64, c
         }
         let request = (tick == 1).then(|| PourRequest::pour(1, target as f32, name("x"), name("y")));
         let inputs = Inputs { time_ns, tilt_rad: arm.tilt_rad(), arm_faults: arm.fault_bits(), estimate: latest, request };
+        let stage_before = controller.stage();
         controller.step(&inputs, &mut outputs);
+        if std::env::var_os("TWIN_STAGES").is_some() && controller.stage() != stage_before {
+            eprintln!("{:.3} s: {} -> {} fit {:?} latest {:?}", tick as f64 * 1e-3, stage_before.name(), controller.stage().name(), controller.level_fit(), latest.map(|e| (e.frame_seq, e.liquid_level)));
+        }
         arm.command(q7_from_tilt(outputs.tilt_cmd_rad));
         let _ = POUR_JOINT;
         world.step(1e-3, arm.tilt_rad());
@@ -109,7 +113,7 @@ pub fn run(drink: &str, container: &str, target: f64, seed: u64, perturb: u64, c
         outcome: controller.outcome().name().to_string(),
         final_level: world.level_fraction(),
         final_vision: latest.map_or(0.0, |e| e.liquid_level),
-        spill_ml: world.spill_ml(),
+        spill_ml: world.spill().missed_ml + world.spill().overflow_ml,
         pour_time_s: f64::from(outputs.status.pour_time_ms) / 1000.0,
         trace,
     }

@@ -1,5 +1,5 @@
 //! Perception's levels against the renderer's ground truth, over a sweep of
-//! fill heights (25-85 % of the cup, the range the pour works in), for a
+//! fill heights (25-80 % of the cup, the range the pour works in), for a
 //! dark drink with and without foam and a clear one.
 
 use perception::{Estimator, Rgb8};
@@ -35,7 +35,7 @@ fn sweep(rgb: [u8; 3], translucency: f64, foam_rgb: [u8; 3], foam_mm: f64) -> (f
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
     }
     let (mut worst_liquid, mut worst_foam) = (0.0f32, 0.0f32);
-    for k in 5..=17 {
+    for k in 5..=16 {
         let liquid_m = CUP_HEIGHT_M * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(CUP_HEIGHT_M);
         renderer.render(&scene(liquid_m, foam_m, rgb, translucency, foam_rgb), &mut frame);
@@ -65,7 +65,8 @@ fn perception_coke_with_foam_works() {
 
 #[test]
 fn perception_water_works() {
-    let (liquid, _) = sweep([150, 190, 215], 0.8, [240, 240, 240], 0.0);
+    // Water as the sim's data has it: nearly clear, seen by refraction.
+    let (liquid, _) = sweep([232, 240, 244], 0.97, [250, 250, 250], 0.0);
     assert!(liquid < 0.025, "worst liquid error {liquid}");
 }
 

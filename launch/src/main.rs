@@ -1,0 +1,105 @@
+//! `pour`: the only command a user runs. See `pour --help`.
+
+use clap::{Parser, Subcommand};
+use launch::sim_pour::{self, SimPour};
+use std::process::ExitCode;
+
+/// Vision-guided precision pouring for a Franka Emika Panda.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Pour in simulation: starts pour-sim, perception and rt-control,
+    /// sends the request, waits for the end and reports.
+    Sim(SimArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct SimArgs {
+    /// Drink in the can (see --list).
+    #[arg(long, default_value = "coke")]
+    drink: String,
+    /// Container to pour into (see --list).
+    #[arg(long, default_value = "cup")]
+    container: String,
+    /// Target level, % of the container's height (0-100).
+    #[arg(long, default_value_t = 60.0)]
+    target: f64,
+    /// Seed of the simulation; the same seed gives the same result.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    json: bool,
+    /// Run at wall-clock rate instead of lockstep (as fast as possible).
+    #[arg(long)]
+    realtime: bool,
+    /// Shared-memory namespace; two cells need different ones.
+    #[arg(long, default_value = "pour")]
+    instance: String,
+    /// Give up (abort, can upright) after this much sim time, s.
+    #[arg(long, default_value_t = 240.0)]
+    max_sim_s: f64,
+    /// Sim time to wait after the can is upright before reading the scale, s.
+    #[arg(long, default_value_t = 3.0)]
+    settle_s: f64,
+    /// Show what the data files offer (drinks, containers) and exit.
+    #[arg(long)]
+    list: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Sim(args) => sim(args),
+    }
+}
+
+fn sim(args: SimArgs) -> ExitCode {
+    if args.list {
+        println!("drinks:     {}", sim::drink::Drink::list().join(", "));
+        println!("containers: {}", sim::container::Container::list().join(", "));
+        return ExitCode::SUCCESS;
+    }
+    let request = SimPour {
+        drink: args.drink,
+        container: args.container,
+        target_pct: args.target,
+        seed: args.seed,
+        realtime: args.realtime,
+        instance: args.instance,
+        progress: !args.json,
+        max_sim_s: args.max_sim_s,
+        settle_s: args.settle_s,
+        sim_args: Vec::new(),
+    };
+    match sim_pour::run(&request) {
+        Ok(summary) => {
+            if args.json {
+                match serde_json::to_string(&summary) {
+                    Ok(text) => println!("{text}"),
+                    Err(e) => {
+                        eprintln!("pour: cannot write JSON: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                println!("{}", summary.text());
+            }
+            if sim_pour::succeeded(&summary) {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+        Err(e) => {
+            eprintln!("pour: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

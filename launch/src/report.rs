@@ -1,0 +1,73 @@
+//! The pour's result: printed for a person, or as one JSON object.
+
+use serde::Serialize;
+
+/// What `pour sim` reports at the end. Levels are % of container height.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub drink: String,
+    pub container: String,
+    pub target_pct: f64,
+    /// Liquid level perception saw at the end (foam settled).
+    pub final_level_pct_vision: Option<f64>,
+    /// Level from the scale's mass through the container's volume curve.
+    pub final_level_pct_scale: f64,
+    /// Volume from the scale: mass / density.
+    pub volume_ml_scale: f64,
+    /// The paper's analytic cylinder model at the final tilt (rt-control's).
+    pub predicted_volume_ml: f64,
+    /// Liquid that overflowed or missed the container.
+    pub spill_ml: f64,
+    /// Liquid that clung to the can and ran down its outside.
+    pub dribble_ml: f64,
+    /// Foam left on top at the end, % of container height.
+    pub foam_pct_end: f64,
+    /// Robot (sim) time from the first tilt to upright again.
+    pub pour_time_s: f64,
+    /// Wall-clock time of the whole run, start-up included.
+    pub wall_time_s: f64,
+    /// Sim time the run covered.
+    pub sim_time_s: f64,
+    /// Largest tilt of the pour, degrees.
+    pub max_tilt_deg: f64,
+    /// The can ended upright (tilt below 1 degree).
+    pub upright: bool,
+    /// `done` or a named failure.
+    pub outcome: String,
+    pub seed: u64,
+    pub realtime: bool,
+}
+
+impl Summary {
+    /// The report for a person, a line per figure.
+    pub fn text(&self) -> String {
+        let vision = self
+            .final_level_pct_vision
+            .map_or("none".to_string(), |v| format!("{v:.1} %"));
+        format!(
+            "outcome            {}\n\
+             target             {:.1} % of the {}\n\
+             final level        {} by vision, {:.1} % by the scale\n\
+             volume             {:.1} ml by the scale, {:.1} ml predicted (cylinder model)\n\
+             spill              {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
+             pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
+             can                {} (max tilt {:.1} deg)\n\
+             seed               {}",
+            self.outcome,
+            self.target_pct,
+            self.container,
+            vision,
+            self.final_level_pct_scale,
+            self.volume_ml_scale,
+            self.predicted_volume_ml,
+            self.spill_ml,
+            self.dribble_ml,
+            self.pour_time_s,
+            self.wall_time_s,
+            self.sim_time_s,
+            if self.upright { "upright" } else { "NOT upright" },
+            self.max_tilt_deg,
+            self.seed,
+        )
+    }
+}

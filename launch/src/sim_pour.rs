@@ -1,0 +1,321 @@
+//! `pour sim`: one simulated pour through the four processes, end to end.
+
+use crate::report::Summary;
+use crate::supervisor::{binary_dir, describe, sibling, Cell};
+use anyhow::{anyhow, bail, Context, Result};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use shared_types::{
+    ControllerStatus, FixedName, Instance, LevelEstimate, Outcome, PourRequest, ScaleReading, Stage, Validate,
+};
+use sim::container::Container;
+use sim::drink::Drink;
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+/// What to pour, and how to run the cell.
+#[derive(Debug, Clone)]
+pub struct SimPour {
+    pub drink: String,
+    pub container: String,
+    /// Target level, % of container height.
+    pub target_pct: f64,
+    pub seed: u64,
+    pub realtime: bool,
+    pub instance: String,
+    /// Print progress lines on stderr.
+    pub progress: bool,
+    /// Give up after this much sim time, s.
+    pub max_sim_s: f64,
+    /// Wait this long in sim time after the can is upright, for the liquid
+    /// in flight to land and the foam to settle, before reading the scale.
+    pub settle_s: f64,
+    /// Extra arguments for pour-sim (camera, perturbation, scenario).
+    pub sim_args: Vec<String>,
+}
+
+/// How long the children get to connect to each other, wall time.
+const STARTUP: Duration = Duration::from_secs(30);
+/// After Ctrl-C, how long (wall) the can gets to come upright.
+const ABORT_GRACE: Duration = Duration::from_secs(10);
+/// Foam thinner than this (fraction of container height) counts as settled.
+const FOAM_SETTLED: f64 = 0.003;
+/// Longest wait for the foam after the can is upright, sim s.
+const FOAM_WAIT_MAX_S: f64 = 60.0;
+
+/// Checks the request against the data files; the error names what exists.
+pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
+    let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
+    let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
+    if !(p.target_pct > 0.0 && p.target_pct <= 100.0) {
+        bail!("target {} % is outside 0-100 (exclusive of 0)", p.target_pct);
+    }
+    Ok((drink, container))
+}
+
+/// Runs the pour and returns its summary (the outcome says how it ended).
+pub fn run(p: &SimPour) -> Result<Summary> {
+    let started = Instant::now();
+    let (_drink, container) = check_request(p)?;
+    let dir = binary_dir();
+    let sim_bin = sibling(&dir, "pour-sim")?;
+    let perception_bin = sibling(&dir, "perception")?;
+    let control_bin = sibling(&dir, "rt-control")?;
+    shared_types::services::quiet_iceoryx2_log();
+    let instance = Instance::new(&p.instance).map_err(|e| anyhow!("--instance: {e}"))?;
+    let node = instance.node("pour").context("starting the launcher's iceoryx2 node")?;
+    refuse_if_running(&instance)?;
+
+    let requests = instance.pour_requests(&node)?.publisher_builder().create()?;
+    let status_topic = instance.controller_status(&node)?;
+    let status = status_topic.subscriber_builder().create()?;
+    let scale = instance.scale_readings(&node)?.subscriber_builder().create()?;
+    let estimates = instance.level_estimates(&node)?.subscriber_builder().create()?;
+
+    let mut cell = Cell::default();
+    let common = vec!["--instance".to_string(), p.instance.clone()];
+    let mut sim_args = common.clone();
+    sim_args.extend([
+        "--drink".into(),
+        p.drink.clone(),
+        "--container".into(),
+        p.container.clone(),
+        "--seed".into(),
+        p.seed.to_string(),
+    ]);
+    if p.realtime {
+        sim_args.push("--realtime".into());
+    }
+    sim_args.extend(p.sim_args.iter().cloned());
+    cell.spawn("rt-control", &control_bin, &common)?;
+    cell.spawn("perception", &perception_bin, &common)?;
+    cell.spawn("pour-sim", &sim_bin, &sim_args)?;
+
+    // Barrier: rt-control listens for requests and pour-sim is publishing.
+    let deadline = Instant::now() + STARTUP;
+    let requests_topic = instance.pour_requests(&node)?;
+    let scale_topic = instance.scale_readings(&node)?;
+    while requests_topic.dynamic_config().number_of_subscribers() == 0
+        || scale_topic.dynamic_config().number_of_publishers() == 0
+    {
+        if let Some((name, st)) = cell.exited() {
+            bail!("{name} exited during start-up ({})", describe(st));
+        }
+        if Instant::now() > deadline {
+            bail!("the cell did not connect within {} s", STARTUP.as_secs());
+        }
+        if node.wait(Duration::from_millis(5)).is_err() {
+            bail!("interrupted during start-up");
+        }
+    }
+    let request_id = 1;
+    let name = |s: &str| FixedName::new(s).ok_or_else(|| anyhow!("name '{s}' is too long"));
+    requests.send_copy(PourRequest::pour(
+        request_id,
+        (p.target_pct / 100.0) as f32,
+        name(&p.drink)?,
+        name(&p.container)?,
+    ))?;
+
+    let mut watch = Watch::default();
+    let mut aborting: Option<Instant> = None;
+    let mut last_progress = Instant::now();
+    let mut next_progress_s = 0.0;
+    let interactive = std::io::stderr().is_terminal();
+    loop {
+        let interrupted = node.wait(Duration::from_millis(2)).is_err();
+        if interrupted && aborting.is_none() {
+            eprintln!("pour: interrupted, bringing the can upright");
+            requests.send_copy(PourRequest::abort(request_id))?;
+            aborting = Some(Instant::now());
+        }
+        while let Some(s) = status.receive()? {
+            if s.validate().is_ok() && s.request_id == request_id {
+                watch.status = Some(*s);
+            }
+        }
+        while let Some(r) = scale.receive()? {
+            if r.validate().is_ok() {
+                watch.scale_seen(*r);
+            }
+        }
+        while let Some(e) = estimates.receive()? {
+            if e.validate().is_ok() {
+                watch.estimate_seen(*e);
+            }
+        }
+        if let Some((name, st)) = cell.exited() {
+            let others = cell.stop(Duration::from_secs(3));
+            let _ = others;
+            bail!("{name} died ({}); stopped the others", describe(st));
+        }
+        let progress_due = if interactive {
+            last_progress.elapsed() > Duration::from_millis(200)
+        } else {
+            watch.sim_time_s() >= next_progress_s
+        };
+        if p.progress && progress_due {
+            last_progress = Instant::now();
+            next_progress_s = watch.sim_time_s() + 1.0;
+            watch.print_progress(interactive);
+        }
+        let sim_s = watch.sim_time_s();
+        if let Some(a) = aborting {
+            if watch.finished() || a.elapsed() > ABORT_GRACE {
+                break;
+            }
+            continue;
+        }
+        if let Some(done_s) = watch.finished_at_s() {
+            let waited = sim_s - done_s;
+            let foam = watch.scale.map_or(0.0, |r| f64::from(r.truth_foam_top_level - r.truth_level));
+            if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
+                break;
+            }
+        }
+        if sim_s > p.max_sim_s {
+            eprintln!("pour: no end after {} s of sim time, aborting", p.max_sim_s);
+            requests.send_copy(PourRequest::abort(request_id))?;
+            aborting = Some(Instant::now());
+        }
+    }
+    if p.progress && interactive {
+        eprintln!();
+    }
+    cell.stop(Duration::from_secs(3));
+    let status = watch.status.ok_or_else(|| anyhow!("rt-control never reported"))?;
+    let reading = watch.scale.ok_or_else(|| anyhow!("pour-sim never reported the scale"))?;
+    let outcome = match (status.stage(), status.outcome()) {
+        (Some(Stage::Finished), Some(o)) => o.name().to_string(),
+        (Some(stage), _) if aborting.is_some() => format!("aborted_in_{}", stage.name().replace('-', "_")),
+        (Some(stage), _) => format!("unfinished_{}", stage.name().replace('-', "_")),
+        _ => "unknown".to_string(),
+    };
+    let volume_ml = f64::from(reading.mass_g) / f64::from(reading.density_g_ml);
+    let level_pct = container.as_ref().map_or(0.0, |c| c.level_fraction(volume_ml) * 100.0);
+    Ok(Summary {
+        drink: p.drink.clone(),
+        container: p.container.clone(),
+        target_pct: p.target_pct,
+        final_level_pct_vision: watch.final_vision_pct(),
+        final_level_pct_scale: round(level_pct, 2),
+        volume_ml_scale: round(volume_ml, 1),
+        predicted_volume_ml: round(f64::from(status.poured_volume_ml), 1),
+        spill_ml: round(f64::from(reading.truth_spill_ml), 2),
+        dribble_ml: round(f64::from(reading.truth_dribble_ml), 2),
+        foam_pct_end: round(f64::from(reading.truth_foam_top_level - reading.truth_level) * 100.0, 2),
+        pour_time_s: round(f64::from(status.pour_time_ms) / 1000.0, 3),
+        wall_time_s: round(started.elapsed().as_secs_f64(), 2),
+        sim_time_s: round(watch.sim_time_s(), 3),
+        max_tilt_deg: round(watch.max_tilt_rad.to_degrees(), 2),
+        upright: f64::from(reading.truth_tilt_rad).abs().to_degrees() < 1.0,
+        outcome,
+        seed: p.seed,
+        realtime: p.realtime,
+    })
+}
+
+fn round(value: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    (value * k).round() / k
+}
+
+/// Another live `pour` cell on the same instance would share its services.
+fn refuse_if_running(instance: &Instance) -> Result<()> {
+    let config = iceoryx2::config::Config::global_config();
+    let ours = format!("@{}", instance.name());
+    let mut live = Vec::new();
+    let me = std::process::id();
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(details) = view.details() {
+                let name = details.name().as_str().to_string();
+                let pid = view.id().pid::<ipc::Service>().map_or(0, |p| p.value() as u32);
+                if name.ends_with(&ours) && pid != me {
+                    live.push(format!("{name} (pid {pid})"));
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
+    if live.is_empty() {
+        Ok(())
+    } else {
+        bail!(
+            "another pour cell is running on instance '{}': {}; stop it or use --instance",
+            instance.name(),
+            live.join(", ")
+        )
+    }
+}
+
+/// What the launcher has seen so far.
+#[derive(Debug, Default)]
+struct Watch {
+    status: Option<ControllerStatus>,
+    scale: Option<ScaleReading>,
+    estimate: Option<LevelEstimate>,
+    finished_at_ns: Option<u64>,
+    max_tilt_rad: f64,
+}
+
+impl Watch {
+    fn scale_seen(&mut self, r: ScaleReading) {
+        self.max_tilt_rad = self.max_tilt_rad.max(f64::from(r.truth_tilt_rad));
+        self.scale = Some(r);
+        if self.finished_at_ns.is_none() && self.finished() {
+            self.finished_at_ns = Some(r.time_ns);
+        }
+    }
+
+    fn estimate_seen(&mut self, e: LevelEstimate) {
+        self.estimate = Some(e);
+    }
+
+    fn finished(&self) -> bool {
+        self.status.is_some_and(|s| s.stage() == Some(Stage::Finished))
+    }
+
+    fn finished_at_s(&self) -> Option<f64> {
+        self.finished_at_ns.map(|ns| ns as f64 * 1e-9)
+    }
+
+    fn sim_time_s(&self) -> f64 {
+        self.scale.map_or(0.0, |r| r.time_ns as f64 * 1e-9)
+    }
+
+    fn final_vision_pct(&self) -> Option<f64> {
+        self.estimate
+            .filter(LevelEstimate::level_valid)
+            .map(|e| round(f64::from(e.liquid_level) * 100.0, 2))
+    }
+
+    fn print_progress(&self, interactive: bool) {
+        let Some(s) = self.status else { return };
+        let stage = s.stage().map_or("?", Stage::name);
+        let scale = self.scale.map_or(0.0, |r| f64::from(r.truth_level) * 100.0);
+        let line = format!(
+            "t {:6.2} s  {:<13} tilt {:5.1} deg  level {:5.1} %  foam top {:5.1} %  scale {:5.1} %  spill {:4.1} ml",
+            self.sim_time_s(),
+            stage,
+            f64::from(s.tilt_rad).to_degrees(),
+            f64::from(s.liquid_level) * 100.0,
+            f64::from(s.foam_top_level) * 100.0,
+            scale,
+            self.scale.map_or(0.0, |r| r.truth_spill_ml),
+        );
+        let mut err = std::io::stderr().lock();
+        if interactive {
+            let _ = write!(err, "\r{line}");
+        } else {
+            let _ = writeln!(err, "{line}");
+        }
+        let _ = err.flush();
+    }
+}
+
+/// True for the outcome that counts as a normal finish.
+pub fn succeeded(summary: &Summary) -> bool {
+    summary.outcome == Outcome::Done.name()
+}

@@ -1,0 +1,134 @@
+//! Starting, watching and stopping the child processes of a pour cell.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// Why the cell could not be started or kept running.
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorError {
+    /// A sibling binary is not next to `pour`.
+    #[error("cannot find '{name}' next to {dir} (build the workspace: cargo build --release)")]
+    MissingBinary { name: &'static str, dir: String },
+    /// The OS refused to start a child.
+    #[error("cannot start {name}: {source}")]
+    Spawn {
+        name: &'static str,
+        source: std::io::Error,
+    },
+}
+
+/// A running child, known by its role name.
+#[derive(Debug)]
+pub struct Process {
+    pub name: &'static str,
+    child: Child,
+}
+
+/// The children of one pour cell; all are stopped when this is dropped.
+#[derive(Debug, Default)]
+pub struct Cell {
+    processes: Vec<Process>,
+}
+
+/// The directory `pour` runs from, where its siblings are.
+pub fn binary_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// Path of sibling binary `name` in `dir`, checked to exist.
+pub fn sibling(dir: &Path, name: &'static str) -> Result<PathBuf, SupervisorError> {
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(SupervisorError::MissingBinary {
+            name,
+            dir: dir.display().to_string(),
+        })
+    }
+}
+
+impl Cell {
+    /// Starts `path args` as child `name`, in its own process group so that
+    /// the terminal's Ctrl-C reaches only `pour`, which then brings the can
+    /// upright before it stops the children.
+    pub fn spawn(&mut self, name: &'static str, path: &Path, args: &[String]) -> Result<(), SupervisorError> {
+        let child = Command::new(path)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .process_group(0)
+            .spawn()
+            .map_err(|source| SupervisorError::Spawn { name, source })?;
+        self.processes.push(Process { name, child });
+        Ok(())
+    }
+
+    /// The first child that has exited, with its status.
+    pub fn exited(&mut self) -> Option<(&'static str, ExitStatus)> {
+        self.processes
+            .iter_mut()
+            .find_map(|p| match p.child.try_wait() {
+                Ok(Some(status)) => Some((p.name, status)),
+                _ => None,
+            })
+    }
+
+    /// Process ids by name, for messages.
+    pub fn pid(&self, name: &str) -> Option<u32> {
+        self.processes.iter().find(|p| p.name == name).map(|p| p.child.id())
+    }
+
+    /// SIGTERM to every child, then SIGKILL to those still running after
+    /// `grace`. Returns the children that had to be killed.
+    pub fn stop(&mut self, grace: Duration) -> Vec<&'static str> {
+        for p in &mut self.processes {
+            if matches!(p.child.try_wait(), Ok(None)) {
+                // SAFETY: kill(2) on our own child's pid has no memory effects.
+                unsafe {
+                    libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM);
+                }
+            }
+        }
+        let deadline = Instant::now() + grace;
+        let mut killed = Vec::new();
+        for p in &mut self.processes {
+            loop {
+                match p.child.try_wait() {
+                    Ok(Some(_)) | Err(_) => break,
+                    Ok(None) if Instant::now() >= deadline => {
+                        let _ = p.child.kill();
+                        let _ = p.child.wait();
+                        killed.push(p.name);
+                        break;
+                    }
+                    Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+                }
+            }
+        }
+        self.processes.clear();
+        killed
+    }
+}
+
+impl Drop for Cell {
+    fn drop(&mut self) {
+        self.stop(Duration::from_secs(2));
+    }
+}
+
+/// A one-line description of how a child ended.
+pub fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit status {code}"),
+        (None, Some(signal)) => format!("signal {signal}"),
+        _ => "unknown status".to_string(),
+    }
+}

@@ -1,0 +1,133 @@
+//! The control process's loop: woken by the robot's tick, reads the newest
+//! arm state, estimate and request, steps the controller, and answers with
+//! the joint command for that tick. Everything is set up before the loop;
+//! inside it nothing allocates, and it blocks only on the tick's event.
+
+use anyhow::{anyhow, Context, Result};
+use iceoryx2::prelude::*;
+use rt_control::{q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs};
+use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
+use shared_types::{
+    ArmCommand, Instance, LevelEstimate, SequenceCheck, Stage, Validate, LAYOUT_VERSION, POUR_JOINT,
+};
+use std::time::{Duration, Instant};
+
+/// Longest block on the tick event before looking at signals again.
+const WAIT: Duration = Duration::from_millis(100);
+/// After SIGTERM, how long the robot's clock gets to bring the can upright.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// Runs until SIGTERM/SIGINT; a pour in progress is aborted first and the
+/// can brought upright.
+pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
+    quiet_iceoryx2_log();
+    let instance = Instance::new(instance)?;
+    let node = instance.node("rt-control")?;
+    let states = instance.arm_state(&node)?.subscriber_builder().create()?;
+    let commands = instance.arm_command(&node)?.publisher_builder().create()?;
+    let estimates = instance
+        .level_estimates(&node)?
+        .subscriber_builder()
+        .create()?;
+    let requests = instance
+        .pour_requests(&node)?
+        .subscriber_builder()
+        .create()?;
+    let status_out = instance
+        .controller_status(&node)?
+        .publisher_builder()
+        .create()?;
+    let wake_me = instance
+        .wake_rt_control(&node)?
+        .listener_builder()
+        .create()?;
+    let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
+    let mut controller = Controller::new(config).map_err(|e| anyhow!("configuration: {e}"))?;
+
+    let mut outputs = Outputs::default();
+    let mut ticks = SequenceCheck::new();
+    let mut frames = SequenceCheck::new();
+    let mut estimate: Option<LevelEstimate> = None;
+    let mut hold_joints: Option<[f64; 7]> = None;
+    let mut refused_estimates = 0u64;
+    let mut stopping: Option<Instant> = None;
+    let mut iterations = 0u64;
+    loop {
+        iterations += 1;
+        if iterations % 64 == 0 && stopping.is_none() && node.wait(Duration::ZERO).is_err() {
+            stopping = Some(Instant::now());
+        }
+        if let Some(since) = stopping {
+            let at_rest = matches!(controller.stage(), Stage::Idle | Stage::Finished);
+            if at_rest || since.elapsed() > STOP_GRACE {
+                return Ok(());
+            }
+        }
+        let woken = wait_wakeup(&wake_me, WAIT)
+            .map_err(|e| anyhow!("waiting for the robot's tick: {e:?}"))?;
+        if woken == Woken::Interrupted && stopping.is_none() {
+            stopping = Some(Instant::now());
+        }
+        let mut state = None;
+        while let Some(sample) = states.receive().context("receiving the arm state")? {
+            if sample.validate().is_ok() && ticks.accept(sample.tick).is_ok() {
+                state = Some(*sample);
+            }
+        }
+        let Some(state) = state else { continue };
+        while let Some(sample) = estimates.receive().context("receiving an estimate")? {
+            match sample
+                .validate()
+                .and_then(|()| frames.accept(sample.frame_seq))
+            {
+                Ok(()) => estimate = Some(*sample),
+                Err(why) => {
+                    refused_estimates += 1;
+                    if refused_estimates.is_power_of_two() {
+                        eprintln!(
+                            "rt-control: refused an estimate ({why}); {refused_estimates} so far"
+                        );
+                    }
+                }
+            }
+        }
+        let mut request = None;
+        while let Some(sample) = requests.receive().context("receiving a request")? {
+            match sample.validate() {
+                Ok(()) => request = Some(*sample),
+                Err(why) => eprintln!("rt-control: refused a request ({why})"),
+            }
+        }
+        if stopping.is_some() && request.is_none() && controller.request_id() != 0 {
+            // Stopped from outside mid-pour: the can comes upright first.
+            request = Some(shared_types::PourRequest::abort(controller.request_id()));
+        }
+        let inputs = Inputs {
+            time_ns: state.time_ns,
+            tilt_rad: tilt_from_q7(state.q_rad[POUR_JOINT]),
+            arm_faults: state.faults,
+            estimate,
+            request,
+        };
+        controller.step(&inputs, &mut outputs);
+        // Only the pour joint moves; the others hold where the arm started.
+        let mut q = *hold_joints.get_or_insert(state.q_rad);
+        q[POUR_JOINT] = q7_from_tilt(outputs.tilt_cmd_rad);
+        let command = ArmCommand {
+            layout_version: LAYOUT_VERSION,
+            motion_finished: outputs.motion_finished,
+            reserved: [0; 3],
+            tick: state.tick,
+            q_rad: q,
+        };
+        commands.send_copy(command).context("sending the command")?;
+        wake_sim
+            .notify_with_custom_event_id(EventId::new(wake_sim::COMMAND))
+            .context("waking the robot")?;
+        if outputs.status_due {
+            status_out
+                .send_copy(outputs.status)
+                .context("publishing the status")?;
+        }
+    }
+}

@@ -1,0 +1,83 @@
+//! `Controller::step` never allocates: a counting global allocator runs a
+//! whole pour (60 s of 1 ms ticks: pre-pour, initial pour, PID, foam hold,
+//! return, and the idle after it) and counts allocations made inside `step`
+//! on this thread. The plant around it may allocate freely.
+
+mod common;
+
+use common::*;
+use shared_types::{Outcome, Stage};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS_IN_STEP: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // const-initialised and without a destructor: safe to read inside the
+    // allocator, it never allocates itself.
+    static IN_STEP: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if IN_STEP.with(Cell::get) {
+        ALLOCATIONS_IN_STEP.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        count();
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn step_never_allocates_works() {
+    let mut steps = 0u64;
+    let run = run_with(
+        &Scenario {
+            foam_gain_s: 4.0,
+            duration_ns: 60_000 * MS,
+            ..Scenario::default()
+        },
+        |controller, inputs, outputs| {
+            IN_STEP.with(|f| f.set(true));
+            controller.step(inputs, outputs);
+            IN_STEP.with(|f| f.set(false));
+            steps += 1;
+        },
+    );
+    assert_eq!(steps, 60_001);
+    assert_eq!(run.outcome(), Outcome::Done);
+    assert!(run.stages().contains(&Stage::HoldForFoam));
+    assert_eq!(ALLOCATIONS_IN_STEP.load(Ordering::Relaxed), 0);
+
+    // The counter does count: an allocation in the window is seen.
+    IN_STEP.with(|f| f.set(true));
+    let v: Vec<u8> = Vec::with_capacity(16);
+    IN_STEP.with(|f| f.set(false));
+    drop(v);
+    assert!(ALLOCATIONS_IN_STEP.load(Ordering::Relaxed) >= 1);
+}

@@ -1,0 +1,317 @@
+//! The `pour-sim` process: the simulated robot, camera and scale of one pour
+//! cell, over iceoryx2. It is the robot's clock: every 1 ms of sim time it
+//! publishes the arm state, wakes rt-control and waits for its command, as a
+//! Franka does over FCI. In lockstep it also waits for perception's estimate
+//! of each frame, so that a run is deterministic under its seed and as fast
+//! as the three processes allow.
+
+use crate::arm::{Arm, POUR_JOINT};
+use crate::container::Container;
+use crate::drink::Drink;
+use crate::perturb::Perturbation;
+use crate::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use crate::world::{World, WorldConfig};
+use anyhow::{anyhow, bail, Context, Result};
+use iceoryx2::prelude::*;
+use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
+use shared_types::{ArmCommand, ArmState, CameraFrame, Instance, ScaleReading, Validate, LAYOUT_VERSION, NS_PER_MS};
+use std::time::{Duration, Instant};
+
+/// How the sim keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// As fast as the cell allows, waiting for every command and estimate.
+    Lockstep,
+    /// At wall-clock rate; a command that misses its 1 ms is lost.
+    Realtime,
+}
+
+/// What one pour-sim run simulates.
+#[derive(Debug, Clone)]
+pub struct CellConfig {
+    pub instance: String,
+    pub drink: Drink,
+    pub container: Option<Container>,
+    pub camera: CameraConfig,
+    pub perturbation: Perturbation,
+    pub seed: u64,
+    pub clock: Clock,
+    /// Camera frame period, ms of sim time (60 Hz: 16.67).
+    pub frame_period_ms: f64,
+    /// From exposure to the frame reaching perception, ms of sim time.
+    pub camera_latency_ms: u64,
+}
+
+/// Lockstep: how long to wait for a peer before counting it as missing.
+const LOCKSTEP_COMMAND_WAIT: Duration = Duration::from_millis(250);
+const LOCKSTEP_ESTIMATE_WAIT: Duration = Duration::from_secs(2);
+/// How long the peers get to connect.
+const CONNECT_WAIT: Duration = Duration::from_secs(20);
+/// Scale readings every this many ticks (100 Hz).
+const SCALE_EVERY_TICKS: u64 = 10;
+/// Frames rendered but not yet delivered (latency / frame period + 1).
+const FRAMES_IN_FLIGHT: usize = 8;
+
+/// The renderer's view of a container.
+pub fn container_look(container: &Container) -> ContainerLook {
+    ContainerLook {
+        profile_m: container.profile_m().to_vec(),
+        wall_m: container.wall_thickness_m(),
+        transparent: container.transparent(),
+        body_rgb: container.tint_rgb(),
+    }
+}
+
+/// The scene the camera sees now.
+pub fn scene_of(world: &World) -> Scene {
+    let drink = world.drink();
+    let stream = world.stream();
+    Scene {
+        container_present: world.container_present(),
+        liquid_top_m: world.liquid_height_m(),
+        foam_top_m: world.foam_top_m(),
+        liquid_rgb: drink.colour,
+        translucency: drink.translucency,
+        foam_rgb: drink.foam_colour,
+        stream: (stream.outflow_ml_s > 0.05).then_some(Stream {
+            x_m: stream.lip_world_m[0],
+            y_m: stream.lip_world_m[1],
+            top_z_m: stream.lip_world_m[2],
+            bottom_z_m: stream.landing_z_m.max(world.foam_top_m()),
+            width_m: stream.width_m.max(0.0008),
+        }),
+        exposure_gain: 1.0,
+    }
+}
+
+struct PendingFrame {
+    deliver_tick: u64,
+    seq: u64,
+    capture_time_ns: u64,
+    pixels: Vec<u8>,
+}
+
+/// Runs the cell until SIGTERM or SIGINT.
+pub fn run(config: &CellConfig) -> Result<()> {
+    quiet_iceoryx2_log();
+    let instance = Instance::new(&config.instance)?;
+    let node = instance.node("pour-sim")?;
+    let state_topic = instance.arm_state(&node)?;
+    let command_topic = instance.arm_command(&node)?;
+    let frame_topic = instance.camera_frames(&node)?;
+    let estimate_topic = instance.level_estimates(&node)?;
+    let scale_topic = instance.scale_readings(&node)?;
+    let wake_rt_topic = instance.wake_rt_control(&node)?;
+    let wake_perception_topic = instance.wake_perception(&node)?;
+    let state_out = state_topic.publisher_builder().create()?;
+    let commands = command_topic.subscriber_builder().create()?;
+    let frames_out = frame_topic.publisher_builder().create()?;
+    let estimates = estimate_topic.subscriber_builder().create()?;
+    let scale_out = scale_topic.publisher_builder().create()?;
+    let wake_rt = wake_rt_topic.notifier_builder().create()?;
+    let wake_perception = wake_perception_topic.notifier_builder().create()?;
+    let wake_me = instance.wake_sim(&node)?.listener_builder().create()?;
+
+    let mut world_config = WorldConfig::new(config.drink.clone(), config.container.clone());
+    world_config.perturbation = config.perturbation.clone();
+    let mut world = World::new(world_config).map_err(|e| anyhow!("cannot build the world: {e}"))?;
+    let look = config.container.as_ref().map(container_look);
+    let mut renderer = Renderer::new(&config.camera, look.as_ref(), config.seed);
+    let mut arm = Arm::new();
+    let frame_bytes = renderer.frame_bytes();
+    let (width, height) = renderer.size();
+    let mut free: Vec<Vec<u8>> = (0..FRAMES_IN_FLIGHT).map(|_| vec![0; frame_bytes]).collect();
+    let mut pending: std::collections::VecDeque<PendingFrame> = std::collections::VecDeque::with_capacity(FRAMES_IN_FLIGHT);
+
+    // Barrier: history is short, so nothing may be sent before the peers
+    // listen (a frame or a tick sent into the void would stall lockstep).
+    let connected = || {
+        state_topic.dynamic_config().number_of_subscribers() >= 1
+            && command_topic.dynamic_config().number_of_publishers() >= 1
+            && frame_topic.dynamic_config().number_of_subscribers() >= 1
+            && estimate_topic.dynamic_config().number_of_publishers() >= 1
+            && wake_rt_topic.dynamic_config().number_of_listeners() >= 1
+            && wake_perception_topic.dynamic_config().number_of_listeners() >= 1
+    };
+    let deadline = Instant::now() + CONNECT_WAIT;
+    while !connected() {
+        if Instant::now() > deadline {
+            bail!("rt-control or perception did not connect within {} s", CONNECT_WAIT.as_secs());
+        }
+        if node.wait(Duration::from_millis(2)).is_err() {
+            return Ok(());
+        }
+    }
+
+    let start = Instant::now();
+    let mut next_frame = 0u64;
+    let mut last_command_q = arm.joint_positions_rad();
+    let mut warned_estimate = false;
+    let mut tick = 0u64;
+    loop {
+        if tick % 100 == 0 && node.wait(Duration::ZERO).is_err() {
+            return Ok(());
+        }
+        let time_ns = tick * NS_PER_MS;
+        let state = ArmState {
+            layout_version: LAYOUT_VERSION,
+            faults: arm.fault_bits(),
+            tick,
+            time_ns,
+            q_rad: arm.joint_positions_rad(),
+            dq_rad_s: arm.joint_velocities_rad_s(),
+            q_cmd_rad: last_command_q,
+            lost_commands: arm.lost_in_a_row(),
+            reserved: 0,
+        };
+        state_out.send_copy(state).context("publishing the arm state")?;
+        wake_rt.notify().context("waking rt-control")?;
+
+        let tick_deadline = match config.clock {
+            Clock::Lockstep => Instant::now() + LOCKSTEP_COMMAND_WAIT,
+            Clock::Realtime => start + Duration::from_micros((tick + 1) * 1000 - 100),
+        };
+        match wait_command(&commands, &wake_me, tick, tick_deadline)? {
+            Some(command) => {
+                last_command_q = command.q_rad;
+                arm.command(command.q_rad[POUR_JOINT]);
+            }
+            None => arm.hold(),
+        }
+        world.step(1e-3, arm.tilt_rad());
+
+        // Camera: expose now, deliver after the camera's latency.
+        let frame_tick = (next_frame as f64 * config.frame_period_ms).round() as u64;
+        if tick >= frame_tick {
+            if let Some(mut pixels) = free.pop() {
+                renderer.render(&scene_of(&world), &mut pixels);
+                pending.push_back(PendingFrame {
+                    deliver_tick: tick + config.camera_latency_ms,
+                    seq: next_frame,
+                    capture_time_ns: time_ns,
+                    pixels,
+                });
+            }
+            next_frame += 1;
+        }
+        while pending.front().is_some_and(|f| f.deliver_tick <= tick) {
+            let Some(frame) = pending.pop_front() else { break };
+            publish_frame(&frames_out, &frame, width, height)?;
+            wake_perception.notify().context("waking perception")?;
+            if config.clock == Clock::Lockstep
+                && !wait_estimate(&estimates, &wake_me, frame.seq, Instant::now() + LOCKSTEP_ESTIMATE_WAIT)?
+                && !warned_estimate
+            {
+                eprintln!("pour-sim: perception did not answer frame {} in time; going on without it", frame.seq);
+                warned_estimate = true;
+            }
+            free.push(frame.pixels);
+        }
+
+        if tick % SCALE_EVERY_TICKS == 0 {
+            scale_out.send_copy(reading(&world, time_ns)).context("publishing the scale")?;
+        }
+        tick += 1;
+        if config.clock == Clock::Realtime {
+            let due = start + Duration::from_millis(tick);
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+    }
+}
+
+type Sub<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+
+/// The command for `tick`, waiting on the wake-up event until `deadline`.
+fn wait_command(commands: &Sub<ArmCommand>, wake: &Listener, tick: u64, deadline: Instant) -> Result<Option<ArmCommand>> {
+    loop {
+        let mut found = None;
+        while let Some(sample) = commands.receive().context("receiving a command")? {
+            if sample.tick == tick && sample.validate().is_ok() {
+                found = Some(*sample);
+            }
+        }
+        if found.is_some() {
+            return Ok(found);
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return Ok(None);
+        }
+        if wait_wakeup(wake, deadline - now).map_err(|e| anyhow!("waiting for rt-control: {e:?}"))? == Woken::Interrupted {
+            return Ok(None);
+        }
+    }
+}
+
+/// Waits until perception has published its estimate of frame `seq`.
+fn wait_estimate(
+    estimates: &Sub<shared_types::LevelEstimate>,
+    wake: &Listener,
+    seq: u64,
+    deadline: Instant,
+) -> Result<bool> {
+    loop {
+        while let Some(sample) = estimates.receive().context("receiving an estimate")? {
+            if sample.frame_seq >= seq {
+                return Ok(true);
+            }
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return Ok(false);
+        }
+        if wait_wakeup(wake, deadline - now).map_err(|e| anyhow!("waiting for perception: {e:?}"))? == Woken::Interrupted {
+            return Ok(false);
+        }
+    }
+}
+
+fn publish_frame(
+    publisher: &iceoryx2::port::publisher::Publisher<ipc::Service, CameraFrame, ()>,
+    frame: &PendingFrame,
+    width: usize,
+    height: usize,
+) -> Result<()> {
+    let mut sample = publisher.loan_uninit().context("loaning a frame")?;
+    // SAFETY: the loaned payload is writable memory for one CameraFrame;
+    // init_in_place writes every header field and returns the pixel bytes,
+    // which are all written below. The unused tail is never read.
+    let sample = unsafe {
+        let pixels = CameraFrame::init_in_place(
+            sample.payload_mut().as_mut_ptr(),
+            width as u32,
+            height as u32,
+            frame.seq,
+            frame.capture_time_ns,
+        )
+        .ok_or_else(|| anyhow!("a {width}x{height} frame exceeds the contract's maximum"))?;
+        pixels.copy_from_slice(&frame.pixels);
+        sample.assume_init()
+    };
+    sample.send().context("sending a frame")?;
+    Ok(())
+}
+
+fn reading(world: &World, time_ns: u64) -> ScaleReading {
+    ScaleReading {
+        layout_version: LAYOUT_VERSION,
+        reserved: 0,
+        time_ns,
+        mass_g: world.scale_g() as f32,
+        density_g_ml: world.density_g_ml() as f32,
+        truth_volume_ml: world.cup_liquid_ml() as f32,
+        truth_level: world.level_fraction() as f32,
+        truth_foam_top_level: world.foam_top_fraction() as f32,
+        truth_can_ml: world.can_ml() as f32,
+        truth_in_flight_ml: world.in_flight_ml() as f32,
+        truth_spill_ml: (world.spill().missed_ml + world.spill().overflow_ml) as f32,
+        truth_dribble_ml: world.spill().dribble_ml as f32,
+        truth_tilt_rad: world.tilt_rad() as f32,
+        container_present: world.container_present(),
+        reserved2: [0; 3],
+    }
+}
