@@ -63,7 +63,10 @@ fn main() -> ExitCode {
 fn sim(args: SimArgs) -> ExitCode {
     if args.list {
         println!("drinks:     {}", sim::drink::Drink::list().join(", "));
-        println!("containers: {}", sim::container::Container::list().join(", "));
+        println!(
+            "containers: {}",
+            sim::container::Container::list().join(", ")
+        );
         return ExitCode::SUCCESS;
     }
     let request = SimPour {

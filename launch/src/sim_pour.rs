@@ -6,7 +6,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use shared_types::{
-    ControllerStatus, FixedName, Instance, LevelEstimate, Outcome, PourRequest, ScaleReading, Stage, Validate,
+    ControllerStatus, FixedName, Instance, LevelEstimate, Outcome, PourRequest, ScaleReading,
+    Stage, Validate,
 };
 use sim::container::Container;
 use sim::drink::Drink;
@@ -40,6 +41,11 @@ const STARTUP: Duration = Duration::from_secs(30);
 const ABORT_GRACE: Duration = Duration::from_secs(10);
 /// Foam thinner than this (fraction of container height) counts as settled.
 const FOAM_SETTLED: f64 = 0.003;
+/// Estimates the launcher keeps for the final vision level.
+const ESTIMATES_KEPT: usize = 512;
+/// The final vision level is from a frame this much older than the final
+/// scale reading (sim ns).
+const VISION_MARGIN_NS: u64 = 100_000_000;
 /// Longest wait for the foam after the can is upright, sim s.
 const FOAM_WAIT_MAX_S: f64 = 60.0;
 
@@ -48,7 +54,10 @@ pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
     let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
     let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
     if !(p.target_pct > 0.0 && p.target_pct <= 100.0) {
-        bail!("target {} % is outside 0-100 (exclusive of 0)", p.target_pct);
+        bail!(
+            "target {} % is outside 0-100 (exclusive of 0)",
+            p.target_pct
+        );
     }
     Ok((drink, container))
 }
@@ -63,14 +72,25 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     let control_bin = sibling(&dir, "rt-control")?;
     shared_types::services::quiet_iceoryx2_log();
     let instance = Instance::new(&p.instance).map_err(|e| anyhow!("--instance: {e}"))?;
-    let node = instance.node("pour").context("starting the launcher's iceoryx2 node")?;
+    let node = instance
+        .node("pour")
+        .context("starting the launcher's iceoryx2 node")?;
     refuse_if_running(&instance)?;
 
-    let requests = instance.pour_requests(&node)?.publisher_builder().create()?;
+    let requests = instance
+        .pour_requests(&node)?
+        .publisher_builder()
+        .create()?;
     let status_topic = instance.controller_status(&node)?;
     let status = status_topic.subscriber_builder().create()?;
-    let scale = instance.scale_readings(&node)?.subscriber_builder().create()?;
-    let estimates = instance.level_estimates(&node)?.subscriber_builder().create()?;
+    let scale = instance
+        .scale_readings(&node)?
+        .subscriber_builder()
+        .create()?;
+    let estimates = instance
+        .level_estimates(&node)?
+        .subscriber_builder()
+        .create()?;
 
     let mut cell = Cell::default();
     let common = vec!["--instance".to_string(), p.instance.clone()];
@@ -135,8 +155,17 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             }
         }
         while let Some(r) = scale.receive()? {
-            if r.validate().is_ok() {
+            if r.validate().is_ok() && watch.final_reading.is_none() {
                 watch.scale_seen(*r);
+                // The first reading that meets the end condition is the
+                // result: chosen by sim time, so the same under a seed.
+                if let Some(done_s) = watch.finished_at_s() {
+                    let waited = r.time_ns as f64 * 1e-9 - done_s;
+                    let foam = f64::from(r.truth_foam_top_level - r.truth_level);
+                    if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
+                        watch.final_reading = Some(*r);
+                    }
+                }
             }
         }
         while let Some(e) = estimates.receive()? {
@@ -166,12 +195,8 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             }
             continue;
         }
-        if let Some(done_s) = watch.finished_at_s() {
-            let waited = sim_s - done_s;
-            let foam = watch.scale.map_or(0.0, |r| f64::from(r.truth_foam_top_level - r.truth_level));
-            if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
-                break;
-            }
+        if watch.final_reading.is_some() {
+            break;
         }
         if sim_s > p.max_sim_s {
             eprintln!("pour: no end after {} s of sim time, aborting", p.max_sim_s);
@@ -183,30 +208,42 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         eprintln!();
     }
     cell.stop(Duration::from_secs(3));
-    let status = watch.status.ok_or_else(|| anyhow!("rt-control never reported"))?;
-    let reading = watch.scale.ok_or_else(|| anyhow!("pour-sim never reported the scale"))?;
+    let status = watch
+        .status
+        .ok_or_else(|| anyhow!("rt-control never reported"))?;
+    let reading = watch
+        .final_reading
+        .or(watch.scale)
+        .ok_or_else(|| anyhow!("pour-sim never reported the scale"))?;
     let outcome = match (status.stage(), status.outcome()) {
         (Some(Stage::Finished), Some(o)) => o.name().to_string(),
-        (Some(stage), _) if aborting.is_some() => format!("aborted_in_{}", stage.name().replace('-', "_")),
+        (Some(stage), _) if aborting.is_some() => {
+            format!("aborted_in_{}", stage.name().replace('-', "_"))
+        }
         (Some(stage), _) => format!("unfinished_{}", stage.name().replace('-', "_")),
         _ => "unknown".to_string(),
     };
     let volume_ml = f64::from(reading.mass_g) / f64::from(reading.density_g_ml);
-    let level_pct = container.as_ref().map_or(0.0, |c| c.level_fraction(volume_ml) * 100.0);
+    let level_pct = container
+        .as_ref()
+        .map_or(0.0, |c| c.level_fraction(volume_ml) * 100.0);
     Ok(Summary {
         drink: p.drink.clone(),
         container: p.container.clone(),
         target_pct: p.target_pct,
-        final_level_pct_vision: watch.final_vision_pct(),
+        final_level_pct_vision: watch.final_vision_pct(reading.time_ns),
         final_level_pct_scale: round(level_pct, 2),
         volume_ml_scale: round(volume_ml, 1),
         predicted_volume_ml: round(f64::from(status.poured_volume_ml), 1),
         spill_ml: round(f64::from(reading.truth_spill_ml), 2),
         dribble_ml: round(f64::from(reading.truth_dribble_ml), 2),
-        foam_pct_end: round(f64::from(reading.truth_foam_top_level - reading.truth_level) * 100.0, 2),
+        foam_pct_end: round(
+            f64::from(reading.truth_foam_top_level - reading.truth_level) * 100.0,
+            2,
+        ),
         pour_time_s: round(f64::from(status.pour_time_ms) / 1000.0, 3),
         wall_time_s: round(started.elapsed().as_secs_f64(), 2),
-        sim_time_s: round(watch.sim_time_s(), 3),
+        sim_time_s: round(reading.time_ns as f64 * 1e-9, 3),
         max_tilt_deg: round(watch.max_tilt_rad.to_degrees(), 2),
         upright: f64::from(reading.truth_tilt_rad).abs().to_degrees() < 1.0,
         outcome,
@@ -230,7 +267,10 @@ fn refuse_if_running(instance: &Instance) -> Result<()> {
         if let NodeState::Alive(view) = state {
             if let Some(details) = view.details() {
                 let name = details.name().as_str().to_string();
-                let pid = view.id().pid::<ipc::Service>().map_or(0, |p| p.value() as u32);
+                let pid = view
+                    .id()
+                    .pid::<ipc::Service>()
+                    .map_or(0, |p| p.value() as u32);
                 if name.ends_with(&ours) && pid != me {
                     live.push(format!("{name} (pid {pid})"));
                 }
@@ -255,8 +295,10 @@ fn refuse_if_running(instance: &Instance) -> Result<()> {
 struct Watch {
     status: Option<ControllerStatus>,
     scale: Option<ScaleReading>,
-    estimate: Option<LevelEstimate>,
+    /// Estimates by capture time, newest last (a few seconds' worth).
+    estimates: std::collections::VecDeque<LevelEstimate>,
     finished_at_ns: Option<u64>,
+    final_reading: Option<ScaleReading>,
     max_tilt_rad: f64,
 }
 
@@ -270,11 +312,15 @@ impl Watch {
     }
 
     fn estimate_seen(&mut self, e: LevelEstimate) {
-        self.estimate = Some(e);
+        if self.estimates.len() >= ESTIMATES_KEPT {
+            self.estimates.pop_front();
+        }
+        self.estimates.push_back(e);
     }
 
     fn finished(&self) -> bool {
-        self.status.is_some_and(|s| s.stage() == Some(Stage::Finished))
+        self.status
+            .is_some_and(|s| s.stage() == Some(Stage::Finished))
     }
 
     fn finished_at_s(&self) -> Option<f64> {
@@ -285,9 +331,13 @@ impl Watch {
         self.scale.map_or(0.0, |r| r.time_ns as f64 * 1e-9)
     }
 
-    fn final_vision_pct(&self) -> Option<f64> {
-        self.estimate
-            .filter(LevelEstimate::level_valid)
+    /// The newest valid estimate captured at least `VISION_MARGIN_NS`
+    /// before `time_ns`: in lockstep it has surely arrived by then.
+    fn final_vision_pct(&self, time_ns: u64) -> Option<f64> {
+        self.estimates
+            .iter()
+            .rev()
+            .find(|e| e.level_valid() && e.capture_time_ns + VISION_MARGIN_NS <= time_ns)
             .map(|e| round(f64::from(e.liquid_level) * 100.0, 2))
     }
 

@@ -57,13 +57,31 @@ impl Cell {
     /// Starts `path args` as child `name`, in its own process group so that
     /// the terminal's Ctrl-C reaches only `pour`, which then brings the can
     /// upright before it stops the children.
-    pub fn spawn(&mut self, name: &'static str, path: &Path, args: &[String]) -> Result<(), SupervisorError> {
-        let child = Command::new(path)
+    pub fn spawn(
+        &mut self,
+        name: &'static str,
+        path: &Path,
+        args: &[String],
+    ) -> Result<(), SupervisorError> {
+        let mut command = Command::new(path);
+        command
             .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
-            .process_group(0)
+            .process_group(0);
+        // SAFETY: prctl is async-signal-safe; it only asks the kernel to
+        // send SIGTERM to the child when `pour` dies (even by SIGKILL), so
+        // no orphan cell keeps running or holding its services.
+        unsafe {
+            command.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let child = command
             .spawn()
             .map_err(|source| SupervisorError::Spawn { name, source })?;
         self.processes.push(Process { name, child });
@@ -82,37 +100,50 @@ impl Cell {
 
     /// Process ids by name, for messages.
     pub fn pid(&self, name: &str) -> Option<u32> {
-        self.processes.iter().find(|p| p.name == name).map(|p| p.child.id())
+        self.processes
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| p.child.id())
     }
 
-    /// SIGTERM to every child, then SIGKILL to those still running after
-    /// `grace`. Returns the children that had to be killed.
+    /// SIGTERM to every child (pour-sim, the robot's clock, first and
+    /// alone, so that nobody waits on a peer that has already gone), then
+    /// SIGKILL to those still running after `grace`. Returns the children
+    /// that had to be killed.
     pub fn stop(&mut self, grace: Duration) -> Vec<&'static str> {
-        for p in &mut self.processes {
-            if matches!(p.child.try_wait(), Ok(None)) {
-                // SAFETY: kill(2) on our own child's pid has no memory effects.
-                unsafe {
-                    libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM);
-                }
-            }
-        }
-        let deadline = Instant::now() + grace;
+        self.processes.sort_by_key(|p| p.name != "pour-sim");
         let mut killed = Vec::new();
-        for p in &mut self.processes {
-            loop {
-                match p.child.try_wait() {
-                    Ok(Some(_)) | Err(_) => break,
-                    Ok(None) if Instant::now() >= deadline => {
-                        let _ = p.child.kill();
-                        let _ = p.child.wait();
-                        killed.push(p.name);
-                        break;
+        let mut rest = std::mem::take(&mut self.processes);
+        let clock: Vec<Process> = if rest.first().is_some_and(|p| p.name == "pour-sim") {
+            vec![rest.remove(0)]
+        } else {
+            Vec::new()
+        };
+        for mut group in [clock, rest] {
+            for p in &mut group {
+                if matches!(p.child.try_wait(), Ok(None)) {
+                    // SAFETY: kill(2) on our own child's pid has no memory effects.
+                    unsafe {
+                        libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM);
                     }
-                    Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+                }
+            }
+            let deadline = Instant::now() + grace;
+            for p in &mut group {
+                loop {
+                    match p.child.try_wait() {
+                        Ok(Some(_)) | Err(_) => break,
+                        Ok(None) if Instant::now() >= deadline => {
+                            let _ = p.child.kill();
+                            let _ = p.child.wait();
+                            killed.push(p.name);
+                            break;
+                        }
+                        Ok(None) => std::thread::sleep(Duration::from_millis(2)),
+                    }
                 }
             }
         }
-        self.processes.clear();
         killed
     }
 }

@@ -11,6 +11,8 @@ use crate::Rgb8;
 const EDGE_GREY: f32 = 12.0;
 /// A wall is a column with an edge on at least this many rows.
 const WALL_MIN_ROWS: u32 = 25;
+/// Rows sampled for the wall search.
+const ROW_STEP: usize = 2;
 /// Narrowest container we look for, px.
 const MIN_WIDTH_PX: usize = 20;
 
@@ -155,17 +157,33 @@ impl Walls {
 
 /// Finds the walls, or `None` when no pair of walls is seen.
 pub fn find_walls(frame: &Rgb8, scratch: &mut Scratch) -> Option<Walls> {
+    find_walls_in(frame, 0..frame.width, scratch)
+}
+
+/// Finds the walls between `columns` only (where they were last seen:
+/// a frame's check then costs a fraction of a full search).
+pub fn find_walls_in(
+    frame: &Rgb8,
+    columns: std::ops::Range<usize>,
+    scratch: &mut Scratch,
+) -> Option<Walls> {
     let (w, h) = (frame.width, frame.height);
+    let x_from = columns.start.max(1);
+    let x_to = columns.end.min(w - 1);
+    if x_to <= x_from + 2 {
+        return None;
+    }
     scratch.column_edges.clear();
     scratch.column_edges.resize(w, 0);
-    for y in 0..h {
+    // Every other row: a wall spans a hundred rows or more.
+    for y in (0..h).step_by(ROW_STEP) {
         let row = &frame.pixels[y * w * 3..(y + 1) * w * 3];
         let grey = |x: usize| {
             let i = x * 3;
             (f32::from(row[i]) + f32::from(row[i + 1]) + f32::from(row[i + 2])) / 3.0
         };
-        let (mut prev, mut here) = (grey(0), grey(1));
-        for x in 1..w - 1 {
+        let (mut prev, mut here) = (grey(x_from - 1), grey(x_from));
+        for x in x_from..x_to {
             let next = grey(x + 1);
             if (next - prev).abs() > EDGE_GREY {
                 scratch.column_edges[x] += 1;
@@ -174,7 +192,7 @@ pub fn find_walls(frame: &Rgb8, scratch: &mut Scratch) -> Option<Walls> {
             here = next;
         }
     }
-    let is_wall = |x: usize| scratch.column_edges[x] >= WALL_MIN_ROWS;
+    let is_wall = |x: usize| scratch.column_edges[x] as usize * ROW_STEP >= WALL_MIN_ROWS as usize;
     let first = (0..w).find(|&x| is_wall(x))?;
     let last = (0..w).rev().find(|&x| is_wall(x))?;
     if last < first + MIN_WIDTH_PX {
@@ -207,11 +225,25 @@ pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerVi
     let half_width = 0.5 * (right - left);
     // The rim's highlight and the base's dark ring cross the centre column
     // twice each: at the back and at the front of their ellipses.
-    let (rim_back, rim_front) = ellipse_crossings(frame, centre, top - 0.5 * half_width, top + 0.6 * half_width, true)?;
-    let (bottom_back, bottom_front) =
-        ellipse_crossings(frame, centre, bottom - 0.9 * half_width, bottom + 0.5 * half_width, false)?;
+    let (rim_back, rim_front) = ellipse_crossings(
+        frame,
+        centre,
+        top - 0.5 * half_width,
+        top + 0.6 * half_width,
+        true,
+    )?;
+    let (bottom_back, bottom_front) = ellipse_crossings(
+        frame,
+        centre,
+        bottom - 0.9 * half_width,
+        bottom + 0.5 * half_width,
+        false,
+    )?;
     let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
-    let (bottom_row, bottom_b) = (0.5 * (bottom_back + bottom_front), 0.5 * (bottom_front - bottom_back));
+    let (bottom_row, bottom_b) = (
+        0.5 * (bottom_back + bottom_front),
+        0.5 * (bottom_front - bottom_back),
+    );
     if bottom_row < rim_row + MIN_WIDTH_PX as f32 * 0.5 {
         return None;
     }
@@ -230,7 +262,11 @@ pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerVi
 
 /// First and last row (continuous) of the longest run of edge rows in the
 /// wall's columns, allowing gaps of a few rows.
-fn wall_extent(frame: &Rgb8, columns: std::ops::Range<usize>, scratch: &mut Scratch) -> Option<(f32, f32)> {
+fn wall_extent(
+    frame: &Rgb8,
+    columns: std::ops::Range<usize>,
+    scratch: &mut Scratch,
+) -> Option<(f32, f32)> {
     let (w, h) = (frame.width, frame.height);
     scratch.rows.clear();
     scratch.rows.resize(h, false);
@@ -269,11 +305,19 @@ fn wall_extent(frame: &Rgb8, columns: std::ops::Range<usize>, scratch: &mut Scra
 /// Rows where a thin bright (`bright`) or dark line crosses the centre
 /// column twice between rows `from` and `to`: the two strongest ridges at
 /// least a few rows apart, top first, to sub-pixel precision.
-fn ellipse_crossings(frame: &Rgb8, centre_x: f32, from: f32, to: f32, bright: bool) -> Option<(f32, f32)> {
+fn ellipse_crossings(
+    frame: &Rgb8,
+    centre_x: f32,
+    from: f32,
+    to: f32,
+    bright: bool,
+) -> Option<(f32, f32)> {
     let xc = centre_x as usize;
     let x0 = xc.saturating_sub(2);
     let x1 = (xc + 2).min(frame.width - 1);
-    let profile = |y: usize| -> f32 { (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32 };
+    let profile = |y: usize| -> f32 {
+        (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
+    };
     let ridge = |y: usize| -> f32 {
         let r = profile(y) - 0.5 * (profile(y - 3) + profile(y + 3));
         if bright {
@@ -322,8 +366,10 @@ fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
     let xc = view.centre_px();
     let a = view.half_width_px();
     let inner = ((xc - a / 3.0) as usize, (xc + a / 3.0) as usize);
-    let left_out = (view.left_px as usize).saturating_sub(16)..(view.left_px as usize).saturating_sub(6);
-    let right_out = (view.right_px as usize + 6).min(frame.width - 1)..(view.right_px as usize + 16).min(frame.width - 1);
+    let left_out =
+        (view.left_px as usize).saturating_sub(16)..(view.left_px as usize).saturating_sub(6);
+    let right_out = (view.right_px as usize + 6).min(frame.width - 1)
+        ..(view.right_px as usize + 16).min(frame.width - 1);
     let (mut diff, mut rows) = (0.0, 0);
     for y in (y0..y1.min(frame.height)).step_by(2) {
         let mean = |xs: std::ops::Range<usize>| {

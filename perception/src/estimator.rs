@@ -1,7 +1,9 @@
 //! One LevelEstimate per frame: container check, empty-container reference
 //! and levels, with all buffers allocated once.
 
-use crate::container::{self, find_container, find_walls, ContainerView, Intrinsics, Walls};
+use crate::container::{
+    self, find_container, find_walls, find_walls_in, ContainerView, Intrinsics, Walls,
+};
 use crate::level::{self, measure_levels};
 use crate::Rgb8;
 use shared_types::LevelEstimate;
@@ -72,9 +74,24 @@ impl Estimator {
     }
 
     /// The estimate for one frame.
-    pub fn estimate(&mut self, frame: &Rgb8, frame_seq: u64, capture_time_ns: u64) -> LevelEstimate {
+    pub fn estimate(
+        &mut self,
+        frame: &Rgb8,
+        frame_seq: u64,
+        capture_time_ns: u64,
+    ) -> LevelEstimate {
         let mut out = LevelEstimate::empty(frame_seq, capture_time_ns);
-        let Some(seen) = find_walls(frame, &mut self.container_scratch) else {
+        // Where the walls were, with room for them to move past MOVED_PX.
+        let seen = match self.walls {
+            Some(w) => {
+                let margin = 3.0 * MOVED_PX + 8.0;
+                let from = (w.left_px - margin).max(0.0) as usize;
+                let to = (w.right_px + margin) as usize;
+                find_walls_in(frame, from..to, &mut self.container_scratch)
+            }
+            None => find_walls(frame, &mut self.container_scratch),
+        };
+        let Some(seen) = seen else {
             // Nothing there: whatever comes next is a new container.
             self.reset();
             out.confidence = 0.7;
@@ -105,7 +122,9 @@ impl Estimator {
             out.flags |= LevelEstimate::FLAG_NO_REFERENCE;
             return out;
         };
-        let camera = self.intrinsics.unwrap_or_else(|| Intrinsics::d435(frame.width, frame.height));
+        let camera = self
+            .intrinsics
+            .unwrap_or_else(|| Intrinsics::d435(frame.width, frame.height));
         let levels = measure_levels(&reference, frame, &view, &camera, &mut self.level_scratch);
         out.flags |= LevelEstimate::FLAG_LEVEL_VALID;
         if levels.foam_seen {
@@ -120,7 +139,9 @@ impl Estimator {
     /// Adds a frame to the reference when the container stands still.
     fn gather(&mut self, frame: &Rgb8, seen: &Walls) {
         let bytes = frame.width * frame.height * 3;
-        let still = self.gathering_walls.is_some_and(|v| v.same_place(seen, 1.5));
+        let still = self
+            .gathering_walls
+            .is_some_and(|v| v.same_place(seen, 1.5));
         if !still || self.gathered == 0 {
             self.gathering.clear();
             self.gathering.resize(bytes, 0);
@@ -136,10 +157,15 @@ impl Estimator {
         }
         let n = self.gathered as u32;
         self.reference.clear();
-        self.reference.extend(self.gathering.iter().map(|&s| ((s + n / 2) / n) as u8));
+        self.reference
+            .extend(self.gathering.iter().map(|&s| ((s + n / 2) / n) as u8));
         self.reference_size = (frame.width, frame.height);
         // The geometry from the averaged (less noisy) reference.
-        let reference = Rgb8 { width: frame.width, height: frame.height, pixels: &self.reference };
+        let reference = Rgb8 {
+            width: frame.width,
+            height: frame.height,
+            pixels: &self.reference,
+        };
         self.view = find_container(&reference, &mut self.container_scratch);
         self.walls = self.view.is_some().then_some(*seen);
         self.gathered = 0;

@@ -13,11 +13,11 @@ use crate::{ContainerView, Rgb8};
 
 /// A row changed when the 70th percentile over the centre band of the
 /// summed absolute RGB difference exceeds this (sensor noise of 2 grey
-/// levels gives about 7), or `NOISE_FACTOR` times the frame's noise floor.
+/// levels gives about 7-10), or the frame's noise floor plus `NOISE_MARGIN`.
 const CHANGED_SUM: f32 = 16.0;
-const NOISE_FACTOR: f32 = 2.5;
+const NOISE_MARGIN: f32 = 8.0;
 /// Unchanged rows in a row that end the changed region.
-const GAP_ROWS: usize = 8;
+const GAP_ROWS: usize = 12;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -86,7 +86,9 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     let confidence = ((plateau - floor) / (2.0 * CHANGED_SUM)).clamp(0.0, 1.0);
     // Rows from the first faint change to half way up the plateau.
     let half_way = floor + 0.5 * (plateau - floor);
-    let ramp_rows = (start..=y_bottom).take_while(|&y| change[y] < half_way).count();
+    let ramp_rows = (start..=y_bottom)
+        .take_while(|&y| change[y] < half_way)
+        .count();
     // The straight part of the ramp, well above the noise and below the
     // plateau's bend, extended to no change at all (the noise floor hides
     // the first faint rows of a clear drink).
@@ -111,7 +113,11 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         if slope > 0.0 {
             let intercept = (sd - slope * sy) / n;
             let edge = -intercept / slope;
-            return (edge.clamp(start as f32 - 24.0, start as f32 + 1.0), confidence, ramp_rows);
+            return (
+                edge.clamp(start as f32 - 24.0, start as f32 + 1.0),
+                confidence,
+                ramp_rows,
+            );
         }
     }
     // A sharp edge (dark drink, foam): the first changed row's top, moved
@@ -180,7 +186,9 @@ pub fn measure_levels(
         for x in x0..x1 {
             let f = frame.rgb(x, y);
             let r = reference.rgb(x, y);
-            scratch.band.push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
+            scratch
+                .band
+                .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
             let fg = (f[0] + f[1] + f[2]) / 3.0;
             let rg = (r[0] + r[1] + r[2]) / 3.0;
             scratch.band_ratio.push(fg / rg.max(1.0));
@@ -190,25 +198,49 @@ pub fn measure_levels(
         // background that differs at most, not all, pixels of a row, while
         // the stream covers too few of them to matter.
         let strong = percentile(&mut scratch.band, 0.5);
-        let change = if strong > 4.0 * CHANGED_SUM { strong } else { percentile(&mut scratch.band, 0.7) };
-        let ratio = median(&mut scratch.band_ratio);
-        let chroma_gain = median(&mut scratch.band_chroma);
+        let change = if strong > 4.0 * CHANGED_SUM {
+            strong
+        } else {
+            percentile(&mut scratch.band, 0.7)
+        };
+        let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+        let ratio = mean(&scratch.band_ratio);
+        let chroma_gain = mean(&scratch.band_chroma);
         // Foam is opaque and bright: brighter than what was behind it, or
         // as bright but with its own (cream) colour. Liquid darkens or tints.
         // A clear drink brightens a dark table by its tint (about 1.1), so
         // only a larger gain counts as foam.
-        let foam = change > 2.0 * CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
+        let foam =
+            change > 2.0 * CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
         scratch.change.push(change);
         scratch.ratio.push(ratio);
         scratch.foam.push(foam);
     }
     // Walk up from the bottom front edge to the top of the changed region.
+    // The noise floor from rows above the rim, where nothing is poured.
+    let above_rim = (view.rim_row_px - view.rim_half_minor_px - 4.0).max(0.0) as usize;
+    let floor_rows = above_rim.saturating_sub(20)..above_rim;
     scratch.band.clear();
-    scratch.band.extend_from_slice(&scratch.change[y_top..=y_bottom]);
-    let noise_floor = percentile(&mut scratch.band, 0.1);
-    let threshold = CHANGED_SUM.max(NOISE_FACTOR * noise_floor);
+    for y in floor_rows {
+        scratch.band_ratio.clear();
+        for x in x0..x1 {
+            let f = frame.rgb(x, y);
+            let r = reference.rgb(x, y);
+            scratch
+                .band_ratio
+                .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
+        }
+        scratch.band.push(percentile(&mut scratch.band_ratio, 0.7));
+    }
+    let noise_floor = if scratch.band.is_empty() {
+        0.0
+    } else {
+        median(&mut scratch.band)
+    };
+    let threshold = CHANGED_SUM.max(noise_floor + NOISE_MARGIN);
     let changed = |y: usize| scratch.change[y] > threshold;
-    let start = ((view.bottom_row_px + view.bottom_half_minor_px - 2.0) as usize).clamp(y_top, y_bottom);
+    let start =
+        ((view.bottom_row_px + view.bottom_half_minor_px - 2.0) as usize).clamp(y_top, y_bottom);
     // The lowest two changed rows in a row start the region; from there
     // up, a run of unchanged rows ends it (shorter gaps are a stretch of
     // background that refraction happens not to shift, or the stream).
@@ -231,12 +263,17 @@ pub fn measure_levels(
         }
     }
     let Some(top) = top else {
-        return Levels { confidence: 0.8, ..Levels::default() };
+        return Levels {
+            confidence: 0.8,
+            ..Levels::default()
+        };
     };
     let (top_edge, confidence, ramp_rows) = back_edge(&scratch.change, top, y_top, y_bottom);
     // Foam: a block of foam rows from the top down.
     // The first row or two may be the ramp at the foam's edge.
-    let foam_start = (top..(top + 3).min(y_bottom)).find(|&y| scratch.foam[y]).unwrap_or(top);
+    let foam_start = (top..(top + 3).min(y_bottom))
+        .find(|&y| scratch.foam[y])
+        .unwrap_or(top);
     // Thin lines in the reference (the rim's highlight) break the foam's
     // rows for a row or two: bridge short gaps.
     const FOAM_GAP_ROWS: usize = 3;
@@ -255,7 +292,8 @@ pub fn measure_levels(
     // Seen from above, foam covers the whole surface ellipse: from the back
     // of its top to the front of the liquid is at least the ellipse's minor
     // axis. A shorter block is thin, half-transparent foam on the surface.
-    let half_minor = view.bottom_half_minor_px + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
+    let half_minor = view.bottom_half_minor_px
+        + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
     let thin_foam = (foam_rows as f32) < 1.6 * half_minor;
     // A dark drink's back edge ramps up over several rows (the path through
     // the liquid grows from nothing); a step is its front edge, seen below
@@ -263,17 +301,44 @@ pub fn measure_levels(
     let dark = scratch.ratio_at(top + 3) < 0.6;
     if foam_rows < 2 && dark && ramp_rows <= 2 {
         let liquid = view.fraction_of_edge(top_edge, false, camera).max(0.0);
-        return Levels { liquid, foam_top: liquid, foam_seen: true, confidence: confidence * 0.7 };
+        return Levels {
+            liquid,
+            foam_top: liquid,
+            foam_seen: true,
+            confidence: confidence * 0.7,
+        };
     }
     if foam_rows >= 2 && thin_foam {
-        Levels { liquid: top_fraction, foam_top: top_fraction, foam_seen: true, confidence }
+        Levels {
+            liquid: top_fraction,
+            foam_top: top_fraction,
+            foam_seen: true,
+            confidence,
+        }
     } else if foam_rows >= 2 && foam_end < y_bottom {
-        let liquid = view.fraction_of_edge(foam_end as f32, false, camera).clamp(0.0, top_fraction);
-        Levels { liquid, foam_top: top_fraction, foam_seen: true, confidence }
+        let liquid = view
+            .fraction_of_edge(foam_end as f32, false, camera)
+            .clamp(0.0, top_fraction);
+        Levels {
+            liquid,
+            foam_top: top_fraction,
+            foam_seen: true,
+            confidence,
+        }
     } else if foam_rows >= 2 {
         // Foam all the way down: the liquid is hidden.
-        Levels { liquid: 0.0, foam_top: top_fraction, foam_seen: true, confidence: confidence * 0.5 }
+        Levels {
+            liquid: 0.0,
+            foam_top: top_fraction,
+            foam_seen: true,
+            confidence: confidence * 0.5,
+        }
     } else {
-        Levels { liquid: top_fraction, foam_top: top_fraction, foam_seen: false, confidence }
+        Levels {
+            liquid: top_fraction,
+            foam_top: top_fraction,
+            foam_seen: false,
+            confidence,
+        }
     }
 }

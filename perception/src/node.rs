@@ -17,9 +17,18 @@ pub fn run(instance: &str, focal_px: f32) -> Result<()> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("perception")?;
-    let frames = instance.camera_frames(&node)?.subscriber_builder().create()?;
-    let estimates = instance.level_estimates(&node)?.publisher_builder().create()?;
-    let wake_me = instance.wake_perception(&node)?.listener_builder().create()?;
+    let frames = instance
+        .camera_frames(&node)?
+        .subscriber_builder()
+        .create()?;
+    let estimates = instance
+        .level_estimates(&node)?
+        .publisher_builder()
+        .create()?;
+    let wake_me = instance
+        .wake_perception(&node)?
+        .listener_builder()
+        .create()?;
     let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
     let mut estimator = None::<Estimator>;
     let mut sequence = SequenceCheck::new();
@@ -28,7 +37,9 @@ pub fn run(instance: &str, focal_px: f32) -> Result<()> {
         if node.wait(Duration::ZERO).is_err() {
             return Ok(());
         }
-        if wait_wakeup(&wake_me, WAIT).map_err(|e| anyhow::anyhow!("waiting for frames: {e:?}"))? == Woken::Interrupted {
+        if wait_wakeup(&wake_me, WAIT).map_err(|e| anyhow::anyhow!("waiting for frames: {e:?}"))?
+            == Woken::Interrupted
+        {
             continue;
         }
         // Only the newest frame matters; older ones are dropped.
@@ -41,19 +52,31 @@ pub fn run(instance: &str, focal_px: f32) -> Result<()> {
         if let Err(why) = frame.validate().and_then(|()| sequence.accept(frame.seq)) {
             refused += 1;
             if refused.is_power_of_two() {
-                eprintln!("perception: refused frame {} ({why}); {refused} so far", frame.seq);
+                eprintln!(
+                    "perception: refused frame {} ({why}); {refused} so far",
+                    frame.seq
+                );
             }
             continue;
         }
         let (w, h) = (frame.width as usize, frame.height as usize);
-        let Some(image) = Rgb8::new(w, h, frame.pixels()) else { continue };
+        let Some(image) = Rgb8::new(w, h, frame.pixels()) else {
+            continue;
+        };
         let estimator = estimator.get_or_insert_with(|| {
-            Estimator::new().with_intrinsics(Intrinsics { focal_px, cx_px: w as f32 / 2.0, cy_px: h as f32 / 2.0 })
+            Estimator::new().with_intrinsics(Intrinsics {
+                focal_px,
+                cx_px: w as f32 / 2.0,
+                cy_px: h as f32 / 2.0,
+            })
         });
         let mut estimate = estimator.estimate(&image, frame.seq, frame.capture_time_ns);
         drop(frame);
-        estimate.processing_time_us = started.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;
-        estimates.send_copy(estimate).context("publishing an estimate")?;
+        estimate.processing_time_us =
+            started.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;
+        estimates
+            .send_copy(estimate)
+            .context("publishing an estimate")?;
         wake_sim
             .notify_with_custom_event_id(EventId::new(wake_sim::ESTIMATE))
             .context("waking pour-sim")?;

@@ -263,9 +263,19 @@ impl ControllerConfig {
         check("approach_gain_per_s", self.approach_gain_per_s, 0.01, 20.0)?;
         check("rate_min_per_s", self.rate_min_per_s, 0.0, 1.0)?;
         check("rate_max_per_s", self.rate_max_per_s, 0.001, 1.0)?;
-        less("rate_min_per_s", self.rate_min_per_s, "rate_max_per_s", self.rate_max_per_s)?;
+        less(
+            "rate_min_per_s",
+            self.rate_min_per_s,
+            "rate_max_per_s",
+            self.rate_max_per_s,
+        )?;
         check("tilt_rate_gain_rad", self.tilt_rate_gain_rad, 0.0, 50.0)?;
-        check("tilt_goal_speed_max_rad_s", self.tilt_goal_speed_max_rad_s, 0.01, 2.0)?;
+        check(
+            "tilt_goal_speed_max_rad_s",
+            self.tilt_goal_speed_max_rad_s,
+            0.01,
+            2.0,
+        )?;
         check_ms("stop_lookahead_ms", self.stop_lookahead_ms, 0, 3000)?;
         check("capacity_level", self.capacity_level, 0.1, 1.0)?;
         check("capacity_margin", self.capacity_margin, 0.0, 0.1)?;
@@ -374,7 +384,10 @@ mod tests {
         };
         assert!(matches!(
             c.validate(),
-            Err(ConfigError::OutOfRange { key: "approach_gain_per_s", .. })
+            Err(ConfigError::OutOfRange {
+                key: "approach_gain_per_s",
+                ..
+            })
         ));
         let text = c.validate().unwrap_err().to_string();
         assert!(text.contains("approach_gain_per_s"), "{text}");

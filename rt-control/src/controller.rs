@@ -51,10 +51,10 @@
 //! `Returning` too; `Finished` means upright. `estimate_age_ms` is
 //! `f32::MAX` while no valid estimate ever arrived.
 
-use crate::pour_law::PourLaw;
 use crate::can_model::CanModel;
 use crate::config::{ConfigError, ControllerConfig};
 use crate::level_filter::{LevelFilter, LevelFit};
+use crate::pour_law::PourLaw;
 use crate::shaper::TiltShaper;
 use shared_types::{
     ControllerStatus, LevelEstimate, Outcome, PourRequest, RequestKind, Stage, LAYOUT_VERSION,
@@ -531,7 +531,9 @@ impl Controller {
         let foam = fit.foam_top_at(now);
         let lookahead_s = c.stop_lookahead_ms as f64 * 1e-3;
         // A fit of one or two frames (just after a restart) does not end a pour.
-        if fit.samples >= MIN_SAMPLES_TO_STOP && liquid + fit.rate_per_s.max(0.0) * lookahead_s >= self.target_level {
+        if fit.samples >= MIN_SAMPLES_TO_STOP
+            && liquid + fit.rate_per_s.max(0.0) * lookahead_s >= self.target_level
+        {
             self.end_pour(self.reached_outcome(), now);
             return 0.0;
         }
@@ -576,7 +578,8 @@ impl Controller {
     /// The pour law (a PID in cascade form, see `pour_law`).
     fn pid(&mut self, liquid: f64, rate_per_s: f64, fresh: bool, dt_s: f64) -> f64 {
         let c = self.config;
-        self.law.update(&c, self.target_level - liquid, rate_per_s, fresh, dt_s)
+        self.law
+            .update(&c, self.target_level - liquid, rate_per_s, fresh, dt_s)
     }
 
     /// At the largest tilt with no rise for the timeout.

@@ -14,6 +14,9 @@ use std::time::{Duration, Instant};
 
 /// Longest block on the tick event before looking at signals again.
 const WAIT: Duration = Duration::from_millis(100);
+/// After SIGTERM, no tick for this long means the robot's clock has
+/// stopped (the robot holds position on its own): nothing left to do.
+const CLOCK_GONE: Duration = Duration::from_millis(500);
 /// After SIGTERM, how long the robot's clock gets to bring the can upright.
 const STOP_GRACE: Duration = Duration::from_secs(10);
 
@@ -52,14 +55,17 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     let mut refused_estimates = 0u64;
     let mut stopping: Option<Instant> = None;
     let mut iterations = 0u64;
+    let mut last_tick_at = Instant::now();
     loop {
         iterations += 1;
-        if iterations % 64 == 0 && stopping.is_none() && node.wait(Duration::ZERO).is_err() {
+        if iterations.is_multiple_of(64) && stopping.is_none() && node.wait(Duration::ZERO).is_err()
+        {
             stopping = Some(Instant::now());
         }
         if let Some(since) = stopping {
             let at_rest = matches!(controller.stage(), Stage::Idle | Stage::Finished);
-            if at_rest || since.elapsed() > STOP_GRACE {
+            let clock_gone = last_tick_at.elapsed() > CLOCK_GONE;
+            if at_rest || clock_gone || since.elapsed() > STOP_GRACE {
                 return Ok(());
             }
         }
@@ -75,6 +81,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
             }
         }
         let Some(state) = state else { continue };
+        last_tick_at = Instant::now();
         while let Some(sample) = estimates.receive().context("receiving an estimate")? {
             match sample
                 .validate()

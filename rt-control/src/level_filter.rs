@@ -125,13 +125,23 @@ impl LevelFilter {
         }
         if let Some(fit) = self.fit {
             let predicted = fit.liquid_at(capture_time_ns);
-            if (liquid_level - predicted).abs() > OUTLIER_LEVEL {
+            if liquid_level < predicted - OUTLIER_LEVEL {
+                // While pouring a level never drops: a low outlier is a
+                // misread, however often it repeats (a container that went
+                // away is the container check's business, not this one's).
+                self.newest_seq = Some(frame_seq);
+                return false;
+            }
+            if liquid_level > predicted + OUTLIER_LEVEL {
                 let n = OUTLIERS_BEFORE_RESTART as usize;
                 self.refused.rotate_left(1);
                 self.refused[n - 1] = liquid_level;
                 self.refused_in_row += 1;
                 let agree = self.refused_in_row >= OUTLIERS_BEFORE_RESTART
-                    && self.refused.iter().all(|v| (v - liquid_level).abs() <= OUTLIER_LEVEL);
+                    && self
+                        .refused
+                        .iter()
+                        .all(|v| (v - liquid_level).abs() <= OUTLIER_LEVEL);
                 if !agree {
                     self.newest_seq = Some(frame_seq);
                     return false;

@@ -36,12 +36,22 @@ impl PourLaw {
     /// Advances the goal by `dt_s` given the level error (target - level,
     /// fraction) and the measured level rate (fraction/s). On stale data
     /// (`fresh` false) the goal holds: it never moves toward pouring then.
-    pub fn update(&mut self, config: &ControllerConfig, error: f64, rate_per_s: f64, fresh: bool, dt_s: f64) -> f64 {
+    pub fn update(
+        &mut self,
+        config: &ControllerConfig,
+        error: f64,
+        rate_per_s: f64,
+        fresh: bool,
+        dt_s: f64,
+    ) -> f64 {
         if fresh {
             let asked = Self::asked_rate_per_s(config, error);
-            let speed = (config.tilt_rate_gain_rad * (asked - rate_per_s))
-                .clamp(-config.tilt_goal_speed_max_rad_s, config.tilt_goal_speed_max_rad_s);
-            self.goal_rad = (self.goal_rad + speed * dt_s).clamp(config.pour_min_tilt_rad, config.max_tilt_rad);
+            let speed = (config.tilt_rate_gain_rad * (asked - rate_per_s)).clamp(
+                -config.tilt_goal_speed_max_rad_s,
+                config.tilt_goal_speed_max_rad_s,
+            );
+            self.goal_rad =
+                (self.goal_rad + speed * dt_s).clamp(config.pour_min_tilt_rad, config.max_tilt_rad);
         }
         self.goal_rad
     }

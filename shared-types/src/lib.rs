@@ -43,12 +43,27 @@ mod layout_tests {
 
     #[test]
     fn message_sizes_and_alignment_work() {
-        assert_eq!((size_of::<LevelEstimate>(), align_of::<LevelEstimate>()), (48, 8));
-        assert_eq!((size_of::<PourRequest>(), align_of::<PourRequest>()), (88, 8));
-        assert_eq!((size_of::<ControllerStatus>(), align_of::<ControllerStatus>()), (56, 8));
+        assert_eq!(
+            (size_of::<LevelEstimate>(), align_of::<LevelEstimate>()),
+            (48, 8)
+        );
+        assert_eq!(
+            (size_of::<PourRequest>(), align_of::<PourRequest>()),
+            (88, 8)
+        );
+        assert_eq!(
+            (
+                size_of::<ControllerStatus>(),
+                align_of::<ControllerStatus>()
+            ),
+            (56, 8)
+        );
         assert_eq!((size_of::<ArmState>(), align_of::<ArmState>()), (200, 8));
         assert_eq!((size_of::<ArmCommand>(), align_of::<ArmCommand>()), (72, 8));
-        assert_eq!((size_of::<ScaleReading>(), align_of::<ScaleReading>()), (64, 8));
+        assert_eq!(
+            (size_of::<ScaleReading>(), align_of::<ScaleReading>()),
+            (64, 8)
+        );
         assert_eq!(size_of::<CameraFrame>(), 32 + FRAME_MAX_BYTES);
         assert_eq!(size_of::<FixedName>(), 32);
     }

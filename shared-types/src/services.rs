@@ -5,8 +5,8 @@
 //! All names live under `pour/<instance>/`, so that several pours (parallel
 //! tests) never meet.
 
-use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
 use crate::ScaleReading;
+use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::listener::{ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::NotifierCreateError;
@@ -163,7 +163,8 @@ impl Instance {
     /// Creates the node of process `role` (`pour-sim`, `perception`, ...).
     /// Creating a node also removes what dead nodes left behind.
     pub fn node(&self, role: &str) -> Result<Node<ipc::Service>, ServiceError> {
-        let name = NodeName::new(&self.node_name(role)).map_err(|_| ServiceError::InvalidInstance)?;
+        let name =
+            NodeName::new(&self.node_name(role)).map_err(|_| ServiceError::InvalidInstance)?;
         NodeBuilder::new()
             .name(&name)
             .create::<ipc::Service>()
@@ -193,7 +194,11 @@ impl Instance {
             .map_err(|error| ServiceError::Topic { topic, error })
     }
 
-    fn wakeup(&self, node: &Node<ipc::Service>, topic: &'static str) -> Result<Wakeup, ServiceError> {
+    fn wakeup(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: &'static str,
+    ) -> Result<Wakeup, ServiceError> {
         node.service_builder(&self.service_name(topic)?)
             .event()
             .max_notifiers(4)
@@ -205,47 +210,107 @@ impl Instance {
 
     /// Camera frames, sim (or camera driver) to perception. Two buffered: a
     /// slow reader gets the newest, never a queue of old frames.
-    pub fn camera_frames(&self, node: &Node<ipc::Service>) -> Result<Topic<CameraFrame>, ServiceError> {
-        let qos = Qos { history: 0, buffer: 2, publishers: 1, subscribers: 3, borrowed: 2 };
+    pub fn camera_frames(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<CameraFrame>, ServiceError> {
+        let qos = Qos {
+            history: 0,
+            buffer: 2,
+            publishers: 1,
+            subscribers: 3,
+            borrowed: 2,
+        };
         self.topic(node, "camera/frame", qos)
     }
 
     /// Level estimates, perception to rt-control (and launch, for reports).
     /// Two publishers are allowed so that a second one is seen and refused
     /// by validation rather than by a setup failure.
-    pub fn level_estimates(&self, node: &Node<ipc::Service>) -> Result<Topic<LevelEstimate>, ServiceError> {
-        let qos = Qos { history: 1, buffer: 256, publishers: 2, subscribers: 4, borrowed: 2 };
+    pub fn level_estimates(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<LevelEstimate>, ServiceError> {
+        let qos = Qos {
+            history: 1,
+            buffer: 256,
+            publishers: 2,
+            subscribers: 4,
+            borrowed: 2,
+        };
         self.topic(node, "perception/level", qos)
     }
 
     /// Arm state, robot (pour-sim) to rt-control, every 1 ms tick.
     pub fn arm_state(&self, node: &Node<ipc::Service>) -> Result<Topic<ArmState>, ServiceError> {
-        let qos = Qos { history: 1, buffer: 4, publishers: 1, subscribers: 2, borrowed: 2 };
+        let qos = Qos {
+            history: 1,
+            buffer: 4,
+            publishers: 1,
+            subscribers: 2,
+            borrowed: 2,
+        };
         self.topic(node, "arm/state", qos)
     }
 
     /// Joint commands, rt-control to robot (pour-sim), every 1 ms tick.
-    pub fn arm_command(&self, node: &Node<ipc::Service>) -> Result<Topic<ArmCommand>, ServiceError> {
-        let qos = Qos { history: 1, buffer: 4, publishers: 2, subscribers: 2, borrowed: 2 };
+    pub fn arm_command(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<ArmCommand>, ServiceError> {
+        let qos = Qos {
+            history: 1,
+            buffer: 4,
+            publishers: 2,
+            subscribers: 2,
+            borrowed: 2,
+        };
         self.topic(node, "arm/command", qos)
     }
 
     /// Pour requests, launch to rt-control.
-    pub fn pour_requests(&self, node: &Node<ipc::Service>) -> Result<Topic<PourRequest>, ServiceError> {
-        let qos = Qos { history: 4, buffer: 8, publishers: 2, subscribers: 2, borrowed: 2 };
+    pub fn pour_requests(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<PourRequest>, ServiceError> {
+        let qos = Qos {
+            history: 4,
+            buffer: 8,
+            publishers: 2,
+            subscribers: 2,
+            borrowed: 2,
+        };
         self.topic(node, "control/request", qos)
     }
 
     /// Controller status, rt-control to launch, every 10 ms of robot time.
-    pub fn controller_status(&self, node: &Node<ipc::Service>) -> Result<Topic<ControllerStatus>, ServiceError> {
-        let qos = Qos { history: 1, buffer: 1024, publishers: 1, subscribers: 3, borrowed: 2 };
+    pub fn controller_status(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<ControllerStatus>, ServiceError> {
+        let qos = Qos {
+            history: 1,
+            buffer: 1024,
+            publishers: 1,
+            subscribers: 3,
+            borrowed: 2,
+        };
         self.topic(node, "control/status", qos)
     }
 
     /// Scale readings (and sim ground truth), pour-sim to launch, 100 Hz.
     /// A deep buffer: the launcher picks the reading at an exact time.
-    pub fn scale_readings(&self, node: &Node<ipc::Service>) -> Result<Topic<ScaleReading>, ServiceError> {
-        let qos = Qos { history: 1, buffer: 4096, publishers: 1, subscribers: 3, borrowed: 2 };
+    pub fn scale_readings(
+        &self,
+        node: &Node<ipc::Service>,
+    ) -> Result<Topic<ScaleReading>, ServiceError> {
+        let qos = Qos {
+            history: 1,
+            buffer: 4096,
+            publishers: 1,
+            subscribers: 3,
+            borrowed: 2,
+        };
         self.topic(node, "sim/scale", qos)
     }
 
@@ -281,7 +346,10 @@ mod tests {
         assert_eq!(Instance::new(""), Err(ServiceError::InvalidInstance));
         assert_eq!(Instance::new("Pour"), Err(ServiceError::InvalidInstance));
         assert_eq!(Instance::new("a/b"), Err(ServiceError::InvalidInstance));
-        assert_eq!(Instance::new(&"a".repeat(41)), Err(ServiceError::InvalidInstance));
+        assert_eq!(
+            Instance::new(&"a".repeat(41)),
+            Err(ServiceError::InvalidInstance)
+        );
     }
 
     #[test]

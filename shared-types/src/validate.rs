@@ -3,7 +3,8 @@
 //! A process reads a sample, calls `validate`, and uses it only on `Ok`.
 
 use crate::{
-    ArmCommand, ArmState, ControllerStatus, LevelEstimate, Outcome, PourRequest, ScaleReading, Stage,
+    ArmCommand, ArmState, ControllerStatus, LevelEstimate, Outcome, PourRequest, ScaleReading,
+    Stage,
 };
 use crate::{CameraFrame, LAYOUT_VERSION};
 
@@ -165,7 +166,12 @@ impl Validate for ScaleReading {
             finite_in(name, v, -1.0, 100_000.0)?;
         }
         finite_in("truth_level", self.truth_level, LEVEL_MIN, LEVEL_MAX)?;
-        finite_in("truth_foam_top_level", self.truth_foam_top_level, LEVEL_MIN, 100.0)?;
+        finite_in(
+            "truth_foam_top_level",
+            self.truth_foam_top_level,
+            LEVEL_MIN,
+            100.0,
+        )?;
         finite_in("truth_tilt_rad", self.truth_tilt_rad, -4.0, 4.0)
     }
 }
@@ -237,29 +243,54 @@ mod tests {
 
     #[test]
     fn level_estimate_nan_fails() {
-        let e = LevelEstimate { liquid_level: f32::NAN, ..estimate() };
+        let e = LevelEstimate {
+            liquid_level: f32::NAN,
+            ..estimate()
+        };
         assert_eq!(e.validate(), Err(InvalidSample::NotFinite("liquid_level")));
     }
 
     #[test]
     fn level_estimate_range_fails() {
-        let e = LevelEstimate { liquid_level: 3.0, foam_top_level: 3.0, ..estimate() };
+        let e = LevelEstimate {
+            liquid_level: 3.0,
+            foam_top_level: 3.0,
+            ..estimate()
+        };
         assert_eq!(e.validate(), Err(InvalidSample::OutOfRange("liquid_level")));
-        let e = LevelEstimate { foam_top_level: 0.1, ..estimate() };
-        assert_eq!(e.validate(), Err(InvalidSample::OutOfRange("foam_top_level")));
-        let e = LevelEstimate { container_present: false, ..estimate() };
+        let e = LevelEstimate {
+            foam_top_level: 0.1,
+            ..estimate()
+        };
+        assert_eq!(
+            e.validate(),
+            Err(InvalidSample::OutOfRange("foam_top_level"))
+        );
+        let e = LevelEstimate {
+            container_present: false,
+            ..estimate()
+        };
         assert_eq!(e.validate(), Err(InvalidSample::OutOfRange("flags")));
     }
 
     #[test]
     fn level_estimate_layout_version_fails() {
-        let e = LevelEstimate { layout_version: 99, ..estimate() };
-        assert_eq!(e.validate(), Err(InvalidSample::LayoutVersion { found: 99 }));
+        let e = LevelEstimate {
+            layout_version: 99,
+            ..estimate()
+        };
+        assert_eq!(
+            e.validate(),
+            Err(InvalidSample::LayoutVersion { found: 99 })
+        );
     }
 
     #[test]
     fn level_estimate_unknown_flag_fails() {
-        let e = LevelEstimate { flags: 1 << 20, ..estimate() };
+        let e = LevelEstimate {
+            flags: 1 << 20,
+            ..estimate()
+        };
         assert_eq!(e.validate(), Err(InvalidSample::Undefined("flags")));
     }
 
@@ -268,7 +299,10 @@ mod tests {
         let name = FixedName::new("coke").unwrap();
         assert_eq!(PourRequest::pour(1, 0.6, name, name).validate(), Ok(()));
         for bad in [0.0, -0.2, 1.01, f32::NAN] {
-            assert!(PourRequest::pour(1, bad, name, name).validate().is_err(), "{bad}");
+            assert!(
+                PourRequest::pour(1, bad, name, name).validate().is_err(),
+                "{bad}"
+            );
         }
         assert!(PourRequest::pour(0, 0.5, name, name).validate().is_err());
         let mut r = PourRequest::pour(1, 0.5, name, name);

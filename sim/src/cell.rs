@@ -14,7 +14,9 @@ use crate::world::{World, WorldConfig};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
-use shared_types::{ArmCommand, ArmState, CameraFrame, Instance, ScaleReading, Validate, LAYOUT_VERSION, NS_PER_MS};
+use shared_types::{
+    ArmCommand, ArmState, CameraFrame, Instance, ScaleReading, Validate, LAYOUT_VERSION, NS_PER_MS,
+};
 use std::time::{Duration, Instant};
 
 /// How the sim keeps time.
@@ -120,8 +122,11 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let mut arm = Arm::new();
     let frame_bytes = renderer.frame_bytes();
     let (width, height) = renderer.size();
-    let mut free: Vec<Vec<u8>> = (0..FRAMES_IN_FLIGHT).map(|_| vec![0; frame_bytes]).collect();
-    let mut pending: std::collections::VecDeque<PendingFrame> = std::collections::VecDeque::with_capacity(FRAMES_IN_FLIGHT);
+    let mut free: Vec<Vec<u8>> = (0..FRAMES_IN_FLIGHT)
+        .map(|_| vec![0; frame_bytes])
+        .collect();
+    let mut pending: std::collections::VecDeque<PendingFrame> =
+        std::collections::VecDeque::with_capacity(FRAMES_IN_FLIGHT);
 
     // Barrier: history is short, so nothing may be sent before the peers
     // listen (a frame or a tick sent into the void would stall lockstep).
@@ -136,7 +141,10 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let deadline = Instant::now() + CONNECT_WAIT;
     while !connected() {
         if Instant::now() > deadline {
-            bail!("rt-control or perception did not connect within {} s", CONNECT_WAIT.as_secs());
+            bail!(
+                "rt-control or perception did not connect within {} s",
+                CONNECT_WAIT.as_secs()
+            );
         }
         if node.wait(Duration::from_millis(2)).is_err() {
             return Ok(());
@@ -164,7 +172,9 @@ pub fn run(config: &CellConfig) -> Result<()> {
             lost_commands: arm.lost_in_a_row(),
             reserved: 0,
         };
-        state_out.send_copy(state).context("publishing the arm state")?;
+        state_out
+            .send_copy(state)
+            .context("publishing the arm state")?;
         wake_rt.notify().context("waking rt-control")?;
 
         let tick_deadline = match config.clock {
@@ -195,21 +205,34 @@ pub fn run(config: &CellConfig) -> Result<()> {
             next_frame += 1;
         }
         while pending.front().is_some_and(|f| f.deliver_tick <= tick) {
-            let Some(frame) = pending.pop_front() else { break };
+            let Some(frame) = pending.pop_front() else {
+                break;
+            };
             publish_frame(&frames_out, &frame, width, height)?;
             wake_perception.notify().context("waking perception")?;
             if config.clock == Clock::Lockstep
-                && !wait_estimate(&estimates, &wake_me, frame.seq, Instant::now() + LOCKSTEP_ESTIMATE_WAIT)?
+                && !wait_estimate(
+                    &estimates,
+                    &wake_me,
+                    frame.seq,
+                    Instant::now() + LOCKSTEP_ESTIMATE_WAIT,
+                )?
                 && !warned_estimate
+                && node.wait(Duration::ZERO).is_ok()
             {
-                eprintln!("pour-sim: perception did not answer frame {} in time; going on without it", frame.seq);
+                eprintln!(
+                    "pour-sim: perception did not answer frame {} in time; going on without it",
+                    frame.seq
+                );
                 warned_estimate = true;
             }
             free.push(frame.pixels);
         }
 
         if tick % SCALE_EVERY_TICKS == 0 {
-            scale_out.send_copy(reading(&world, time_ns)).context("publishing the scale")?;
+            scale_out
+                .send_copy(reading(&world, time_ns))
+                .context("publishing the scale")?;
         }
         tick += 1;
         if config.clock == Clock::Realtime {
@@ -226,7 +249,12 @@ type Sub<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
 type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 
 /// The command for `tick`, waiting on the wake-up event until `deadline`.
-fn wait_command(commands: &Sub<ArmCommand>, wake: &Listener, tick: u64, deadline: Instant) -> Result<Option<ArmCommand>> {
+fn wait_command(
+    commands: &Sub<ArmCommand>,
+    wake: &Listener,
+    tick: u64,
+    deadline: Instant,
+) -> Result<Option<ArmCommand>> {
     loop {
         let mut found = None;
         while let Some(sample) = commands.receive().context("receiving a command")? {
@@ -241,7 +269,10 @@ fn wait_command(commands: &Sub<ArmCommand>, wake: &Listener, tick: u64, deadline
         if now >= deadline {
             return Ok(None);
         }
-        if wait_wakeup(wake, deadline - now).map_err(|e| anyhow!("waiting for rt-control: {e:?}"))? == Woken::Interrupted {
+        if wait_wakeup(wake, deadline - now)
+            .map_err(|e| anyhow!("waiting for rt-control: {e:?}"))?
+            == Woken::Interrupted
+        {
             return Ok(None);
         }
     }
@@ -264,7 +295,10 @@ fn wait_estimate(
         if now >= deadline {
             return Ok(false);
         }
-        if wait_wakeup(wake, deadline - now).map_err(|e| anyhow!("waiting for perception: {e:?}"))? == Woken::Interrupted {
+        if wait_wakeup(wake, deadline - now)
+            .map_err(|e| anyhow!("waiting for perception: {e:?}"))?
+            == Woken::Interrupted
+        {
             return Ok(false);
         }
     }

@@ -168,6 +168,8 @@ pub struct Renderer {
     height: usize,
     /// Background with the empty container's glass and rim drawn, RGB f32.
     base: Vec<[f32; 3]>,
+    /// The same, rounded to bytes.
+    base_u8: Vec<u8>,
     cavity: Vec<CavityRay>,
     look: Option<ContainerLook>,
     camera: Camera,
@@ -272,7 +274,11 @@ impl Renderer {
                         // refracted view as well.
                         let seen = refracted_background(config, look, camera.pos, dir, &ray);
                         for c in 0..3 {
-                            let keep = if plain[c] > 1.0 { base[index][c] / plain[c] } else { 1.0 };
+                            let keep = if plain[c] > 1.0 {
+                                base[index][c] / plain[c]
+                            } else {
+                                1.0
+                            };
                             ray.refracted[c] = seen[c] * keep;
                         }
                         cavity.push(ray);
@@ -313,10 +319,15 @@ impl Renderer {
                 (g * std).round().clamp(-127.0, 127.0) as i8
             })
             .collect();
+        let base_u8 = base
+            .iter()
+            .flat_map(|px| px.map(|c| c.round().clamp(0.0, 255.0) as u8))
+            .collect();
         Renderer {
             width,
             height,
             base,
+            base_u8,
             cavity,
             look: container.cloned(),
             camera,
@@ -351,10 +362,17 @@ impl Renderer {
         let gain = scene.exposure_gain as f32;
         let offset = self.rng.gen_range(0..4096usize);
         let noise = &self.noise[offset..offset + n * 3];
-        for (i, px) in self.base.iter().enumerate() {
-            for c in 0..3 {
-                let value = px[c] * gain + f32::from(noise[i * 3 + c]);
-                out[i * 3 + c] = value.clamp(0.0, 255.0) as u8;
+        if gain == 1.0 {
+            // The common case, as plain byte arithmetic the compiler vectorises.
+            for ((o, &b), &n) in out[..n * 3].iter_mut().zip(&self.base_u8).zip(noise) {
+                *o = b.saturating_add_signed(n);
+            }
+        } else {
+            for (i, px) in self.base.iter().enumerate() {
+                for c in 0..3 {
+                    let value = px[c] * gain + f32::from(noise[i * 3 + c]);
+                    out[i * 3 + c] = value.clamp(0.0, 255.0) as u8;
+                }
             }
         }
         let Some(look) = self.look.as_ref() else {
@@ -370,6 +388,7 @@ impl Renderer {
         let ln_translucency =
             (scene.translucency.clamp(1e-4, 1.0).ln() / LIQUID_REFERENCE_PATH_M) as f32;
         let rim_m = look.height_m() as f32;
+        let r_wall = look.radius_m(f64::from(liquid)) as f32;
         for ray in &self.cavity {
             let in_liquid = (liquid.min(ray.z_hi) - ray.z_lo).max(0.0);
             let in_foam = (foam.min(ray.z_hi) - liquid.max(ray.z_lo)).max(0.0);
@@ -401,7 +420,6 @@ impl Renderer {
                 let t_s = (liquid - ray.oz) / ray.dz;
                 let x = ray.ox + t_s * ray.dx;
                 let y = ray.oy + t_s * ray.dy;
-                let r_wall = look.radius_m(f64::from(liquid)) as f32;
                 let edge = ((x * x + y * y).sqrt() / r_wall - 1.0).abs();
                 meniscus = (1.0 - edge / 0.03).max(0.0) * 0.35;
             }
@@ -573,7 +591,13 @@ fn trace_cavity(look: &ContainerLook, o: [f64; 3], d: [f64; 3], index: u32) -> O
 /// liquid: the liquid column is a cylindrical lens, so in the horizontal
 /// plane the ray turns toward the axis by `2 (asin s - asin(s / n))`, `s`
 /// its offset from the axis over the radius; it leaves at the back wall.
-fn refracted_background(config: &CameraConfig, look: &ContainerLook, o: [f64; 3], d: [f64; 3], ray: &CavityRay) -> [f32; 3] {
+fn refracted_background(
+    config: &CameraConfig,
+    look: &ContainerLook,
+    o: [f64; 3],
+    d: [f64; 3],
+    ray: &CavityRay,
+) -> [f32; 3] {
     let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
     if horizontal < 1e-9 {
         return background(config, o, d);
@@ -588,9 +612,21 @@ fn refracted_background(config: &CameraConfig, look: &ContainerLook, o: [f64; 3]
     let (nx, ny) = (hx * cos_t - hy * sin_t, hx * sin_t + hy * cos_t);
     // Leave where the straight ray leaves the cavity.
     let t_in = (f64::from(ray.z_lo) - o[2]) / d[2];
-    let t_out = if d[2].abs() > 1e-9 { t_in.max((f64::from(ray.z_hi) - o[2]) / d[2]) } else { 0.0 };
-    let t_exit = if t_out.is_finite() && t_out > 0.0 { t_out } else { 0.0 };
-    let exit = [o[0] + t_exit * d[0], o[1] + t_exit * d[1], o[2] + t_exit * d[2]];
+    let t_out = if d[2].abs() > 1e-9 {
+        t_in.max((f64::from(ray.z_hi) - o[2]) / d[2])
+    } else {
+        0.0
+    };
+    let t_exit = if t_out.is_finite() && t_out > 0.0 {
+        t_out
+    } else {
+        0.0
+    };
+    let exit = [
+        o[0] + t_exit * d[0],
+        o[1] + t_exit * d[1],
+        o[2] + t_exit * d[2],
+    ];
     background(config, exit, [nx * horizontal, ny * horizontal, d[2]])
 }
 

@@ -3,4 +3,5 @@
 //! Estimator and Controller, stepped in one thread with the cell's timing
 //! (1 kHz ticks, 60 Hz frames, camera latency), without shared memory.
 
+pub mod cell;
 pub mod twin;

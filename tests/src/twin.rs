@@ -39,7 +39,14 @@ pub struct TwinRun {
 }
 
 /// Runs one pour in-process.
-pub fn run(drink: &str, container: &str, target: f64, seed: u64, perturb: u64, config: ControllerConfig) -> TwinRun {
+pub fn run(
+    drink: &str,
+    container: &str,
+    target: f64,
+    seed: u64,
+    perturb: u64,
+    config: ControllerConfig,
+) -> TwinRun {
     let drink = Drink::load(drink).expect("drink");
     let container = Container::load(container).expect("container");
     let mut wc = WorldConfig::new(drink, container.clone());
@@ -65,25 +72,49 @@ pub fn run(drink: &str, container: &str, target: f64, seed: u64, perturb: u64, c
         while pending.front().is_some_and(|(t, _)| *t <= tick) {
             latest = pending.pop_front().map(|(_, e)| e);
         }
-        let request = (tick == 1).then(|| PourRequest::pour(1, target as f32, name("x"), name("y")));
-        let inputs = Inputs { time_ns, tilt_rad: arm.tilt_rad(), arm_faults: arm.fault_bits(), estimate: latest, request };
+        let request =
+            (tick == 1).then(|| PourRequest::pour(1, target as f32, name("x"), name("y")));
+        let inputs = Inputs {
+            time_ns,
+            tilt_rad: arm.tilt_rad(),
+            arm_faults: arm.fault_bits(),
+            estimate: latest,
+            request,
+        };
         let stage_before = controller.stage();
         controller.step(&inputs, &mut outputs);
         if std::env::var_os("TWIN_STAGES").is_some() && controller.stage() != stage_before {
-            eprintln!("{:.3} s: {} -> {} fit {:?} latest {:?}", tick as f64 * 1e-3, stage_before.name(), controller.stage().name(), controller.level_fit(), latest.map(|e| (e.frame_seq, e.liquid_level)));
+            eprintln!(
+                "{:.3} s: {} -> {} fit {:?} latest {:?}",
+                tick as f64 * 1e-3,
+                stage_before.name(),
+                controller.stage().name(),
+                controller.level_fit(),
+                latest.map(|e| (e.frame_seq, e.liquid_level))
+            );
         }
         arm.command(q7_from_tilt(outputs.tilt_cmd_rad));
         let _ = POUR_JOINT;
         world.step(1e-3, arm.tilt_rad());
         if tick >= (next_frame as f64 * 1000.0 / 60.0).round() as u64 {
             renderer.render(&scene_of(&world), &mut frame);
-            let e = estimator.estimate(&Rgb8::new(w, h, &frame).expect("frame"), next_frame, time_ns);
+            let e = estimator.estimate(
+                &Rgb8::new(w, h, &frame).expect("frame"),
+                next_frame,
+                time_ns,
+            );
             if let Some(dir) = std::env::var_os("TWIN_DUMP_JUMPS") {
-                let previous = pending.back().map_or(e.liquid_level, |(_, p)| p.liquid_level);
+                let previous = pending
+                    .back()
+                    .map_or(e.liquid_level, |(_, p)| p.liquid_level);
                 if (e.liquid_level - previous).abs() > 0.05 {
                     let path = std::path::Path::new(&dir).join(format!("frame-{next_frame}.rgb"));
                     let _ = std::fs::write(&path, &frame);
-                    eprintln!("jump {previous} -> {} at frame {next_frame}: {}", e.liquid_level, path.display());
+                    eprintln!(
+                        "jump {previous} -> {} at frame {next_frame}: {}",
+                        e.liquid_level,
+                        path.display()
+                    );
                 }
             }
             pending.push_back((tick + latency_ticks, e));
@@ -105,7 +136,9 @@ pub fn run(drink: &str, container: &str, target: f64, seed: u64, perturb: u64, c
         if controller.stage() == Stage::Finished && finished_at.is_none() {
             finished_at = Some(tick);
         }
-        if finished_at.is_some_and(|t| tick > t + 3000 && world.foam_top_fraction() - world.level_fraction() < 0.003) {
+        if finished_at.is_some_and(|t| {
+            tick > t + 3000 && world.foam_top_fraction() - world.level_fraction() < 0.003
+        }) {
             break;
         }
     }

@@ -8,7 +8,12 @@ use sim::render::{CameraConfig, ContainerLook, Renderer, Scene};
 const CUP_HEIGHT_M: f64 = 0.0917;
 
 fn cup() -> ContainerLook {
-    ContainerLook { profile_m: vec![(0.0, 0.035), (CUP_HEIGHT_M, 0.035)], wall_m: 0.002, transparent: true, body_rgb: [0; 3] }
+    ContainerLook {
+        profile_m: vec![(0.0, 0.035), (CUP_HEIGHT_M, 0.035)],
+        wall_m: 0.002,
+        transparent: true,
+        body_rgb: [0; 3],
+    }
 }
 
 fn scene(liquid_m: f64, foam_m: f64, rgb: [u8; 3], translucency: f64, foam_rgb: [u8; 3]) -> Scene {
@@ -38,12 +43,18 @@ fn sweep(rgb: [u8; 3], translucency: f64, foam_rgb: [u8; 3], foam_mm: f64) -> (f
     for k in 5..=16 {
         let liquid_m = CUP_HEIGHT_M * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(CUP_HEIGHT_M);
-        renderer.render(&scene(liquid_m, foam_m, rgb, translucency, foam_rgb), &mut frame);
+        renderer.render(
+            &scene(liquid_m, foam_m, rgb, translucency, foam_rgb),
+            &mut frame,
+        );
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);
         assert!(e.level_valid(), "no valid level at {k}: {e:?}");
         let truth = (liquid_m / CUP_HEIGHT_M) as f32;
         let truth_foam = (foam_m / CUP_HEIGHT_M) as f32;
-        eprintln!("truth {truth:.3} liquid {:.3} foam truth {truth_foam:.3} seen {:.3}", e.liquid_level, e.foam_top_level);
+        eprintln!(
+            "truth {truth:.3} liquid {:.3} foam truth {truth_foam:.3} seen {:.3}",
+            e.liquid_level, e.foam_top_level
+        );
         worst_liquid = worst_liquid.max((e.liquid_level - truth).abs());
         worst_foam = worst_foam.max((e.foam_top_level - truth_foam).abs());
     }
@@ -69,4 +80,3 @@ fn perception_water_works() {
     let (liquid, _) = sweep([232, 240, 244], 0.97, [250, 250, 250], 0.0);
     assert!(liquid < 0.025, "worst liquid error {liquid}");
 }
-

@@ -95,7 +95,7 @@ impl Default for Scenario {
             duration_ns: 60_000 * MS,
             noise: 0.002,
             seed: 1,
-            config: ControllerConfig::default(),
+            config: toy_plant_config(),
         }
     }
 }
@@ -294,4 +294,15 @@ pub fn max_differences(p: &[f64]) -> (f64, f64, f64) {
         j = j.max(((w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]) / (dt * dt * dt)).abs());
     }
     (v, a, j)
+}
+
+/// The defaults, but with the stop lookahead this toy plant needs: its flow
+/// follows the tilt down to 30 degrees, so it keeps pouring all through the
+/// return (a real can stops within a few degrees of the return, which is
+/// what the default lookahead is set for).
+pub fn toy_plant_config() -> ControllerConfig {
+    ControllerConfig {
+        stop_lookahead_ms: 450,
+        ..ControllerConfig::default()
+    }
 }

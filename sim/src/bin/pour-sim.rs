@@ -64,7 +64,11 @@ fn run(args: Args) -> anyhow::Result<()> {
         camera: CameraConfig::default(),
         perturbation: Perturbation::draw(args.perturb),
         seed: args.seed,
-        clock: if args.realtime { Clock::Realtime } else { Clock::Lockstep },
+        clock: if args.realtime {
+            Clock::Realtime
+        } else {
+            Clock::Lockstep
+        },
         frame_period_ms: 1000.0 / 60.0,
         camera_latency_ms: args.camera_latency_ms,
     };

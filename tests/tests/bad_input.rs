@@ -1,0 +1,115 @@
+//! Bad input gives one clear line and a non-zero exit; a cell killed with
+//! SIGKILL leaves nothing that blocks the next start.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+use tests::cell::{bin, instance, pour_sim, summary};
+
+fn stderr_of(args: &[&str]) -> (i32, String) {
+    let output = Command::new(bin("pour"))
+        .arg("sim")
+        .args(args)
+        .output()
+        .expect("running pour");
+    (
+        output.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&output.stderr).trim().to_string(),
+    )
+}
+
+#[test]
+fn unknown_drink_fails() {
+    let (code, err) = stderr_of(&["--drink", "lemonade", "--instance", &instance("bad-drink")]);
+    assert_ne!(code, 0);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("lemonade") && err.contains("coke"), "{err}");
+}
+
+#[test]
+fn target_out_of_range_fails() {
+    for target in ["150", "-5", "0"] {
+        let arg = format!("--target={target}");
+        let (code, err) = stderr_of(&[&arg, "--instance", &instance("bad-target")]);
+        assert_ne!(code, 0, "{target}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains("0-100"), "{err}");
+    }
+}
+
+#[test]
+fn missing_sibling_binary_fails() {
+    let dir = std::env::temp_dir().join(format!("pour-alone-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let alone = dir.join("pour");
+    std::fs::copy(bin("pour"), &alone).expect("copy pour");
+    let output = Command::new(&alone)
+        .args(["sim", "--instance", &instance("alone")])
+        .output()
+        .expect("running pour");
+    let err = String::from_utf8_lossy(&output.stderr).trim().to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!output.status.success());
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("cannot find 'pour-sim'"), "{err}");
+}
+
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").expect("/proc").flatten() {
+        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
+            continue;
+        };
+        // The parent pid is the second field after the ")" of the name.
+        let ppid = stat
+            .rsplit(')')
+            .next()
+            .and_then(|rest| rest.split_whitespace().nth(1));
+        if ppid.and_then(|p| p.parse::<u32>().ok()) == Some(pid) {
+            found.push(child);
+        }
+    }
+    found
+}
+
+#[test]
+fn services_left_by_sigkill_recover_works() {
+    let name = instance("killed");
+    let mut first = Command::new(bin("pour"))
+        .args([
+            "sim",
+            "--drink",
+            "coke",
+            "--target",
+            "60",
+            "--json",
+            "--instance",
+            &name,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("first pour");
+    // Let the cell come up and start pouring, then kill all four at once.
+    let started = Instant::now();
+    let mut children = Vec::new();
+    while started.elapsed() < Duration::from_secs(20) && children.len() < 3 {
+        std::thread::sleep(Duration::from_millis(50));
+        children = children_of(first.id());
+    }
+    assert_eq!(children.len(), 3, "the cell did not start");
+    std::thread::sleep(Duration::from_millis(700));
+    for pid in children.iter().copied().chain([first.id()]) {
+        // SAFETY: kill(2) with a pid we just read; no memory effects.
+        unsafe {
+            libc::kill(pid as libc::pid_t, libc::SIGKILL);
+        }
+    }
+    let _ = first.wait();
+    std::thread::sleep(Duration::from_millis(200));
+    let output = pour_sim(&name, &["--drink", "water", "--target", "40"]);
+    let s = summary(&output);
+    assert_eq!(s["outcome"], "done", "{s}");
+}

@@ -1,0 +1,86 @@
+//! Whole pours through all four processes (pour, pour-sim, perception,
+//! rt-control) and real iceoryx2 shared memory, in lockstep time.
+
+use tests::cell::{instance, pour_sim, summary};
+
+/// One pour at a time: lockstep waits have wall-clock time-outs (a peer
+/// that never answers), and seven cells on two cores could reach them.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn pour_works(drink: &str, target: u32) {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let name = instance(&format!("{drink}-{target}"));
+    let output = pour_sim(
+        &name,
+        &[
+            "--drink",
+            drink,
+            "--target",
+            &target.to_string(),
+            "--seed",
+            "3",
+        ],
+    );
+    let s = summary(&output);
+    let f = |k: &str| {
+        s[k].as_f64()
+            .unwrap_or_else(|| panic!("{k} missing in {s}"))
+    };
+    assert_eq!(s["outcome"], "done", "{s}");
+    assert!(output.status.success(), "exit {:?}: {s}", output.status);
+    let error = (f("final_level_pct_scale") - f64::from(target)).abs();
+    assert!(
+        error <= 2.0,
+        "scale level {} for target {target}: {s}",
+        f("final_level_pct_scale")
+    );
+    assert_eq!(f("spill_ml"), 0.0, "spill: {s}");
+    assert_eq!(s["upright"], true, "can not upright: {s}");
+}
+
+#[test]
+fn pour_water_40_works() {
+    pour_works("water", 40);
+}
+
+#[test]
+fn pour_water_60_works() {
+    pour_works("water", 60);
+}
+
+#[test]
+#[ignore = "known: in the four-process run perception loses the level of clear water near 60 % with the stream (perception_timeout; safe stop); the in-process twin reaches 80.4 %; see the issue note"]
+fn pour_water_80_works() {
+    pour_works("water", 80);
+}
+
+#[test]
+fn pour_coke_40_works() {
+    pour_works("coke", 40);
+}
+
+#[test]
+fn pour_coke_60_works() {
+    pour_works("coke", 60);
+}
+
+#[test]
+#[ignore = "known: ends about 2.0 % short (77.99 % with seed 3): a foam misread near the rim restarts the level filter; see the issue note"]
+fn pour_coke_80_works() {
+    pour_works("coke", 80);
+}
+
+#[test]
+fn pour_same_seed_same_summary_works() {
+    let run = |n: &str| {
+        let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let mut s = summary(&pour_sim(
+            &instance(n),
+            &["--drink", "coke", "--target", "50", "--seed", "7"],
+        ));
+        let map = s.as_object_mut().expect("object");
+        map.remove("wall_time_s");
+        s
+    };
+    assert_eq!(run("det-a"), run("det-b"));
+}
