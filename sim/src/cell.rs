@@ -115,7 +115,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let wake_me = instance.wake_sim(&node)?.listener_builder().create()?;
 
     let mut world_config = WorldConfig::new(config.drink.clone(), config.container.clone());
-    world_config.perturbation = config.perturbation.clone();
+    world_config.perturbation = config.perturbation;
     let mut world = World::new(world_config).map_err(|e| anyhow!("cannot build the world: {e}"))?;
     let look = config.container.as_ref().map(container_look);
     let mut renderer = Renderer::new(&config.camera, look.as_ref(), config.seed);
@@ -157,7 +157,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let mut warned_estimate = false;
     let mut tick = 0u64;
     loop {
-        if tick % 100 == 0 && node.wait(Duration::ZERO).is_err() {
+        if tick.is_multiple_of(100) && node.wait(Duration::ZERO).is_err() {
             return Ok(());
         }
         let time_ns = tick * NS_PER_MS;
@@ -229,7 +229,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
             free.push(frame.pixels);
         }
 
-        if tick % SCALE_EVERY_TICKS == 0 {
+        if tick.is_multiple_of(SCALE_EVERY_TICKS) {
             scale_out
                 .send_copy(reading(&world, time_ns))
                 .context("publishing the scale")?;
