@@ -49,7 +49,6 @@ fn pour_water_60_works() {
 }
 
 #[test]
-#[ignore = "known: in the four-process run perception loses the level of clear water near 60 % with the stream (perception_timeout; safe stop); the in-process twin reaches 80.4 %; see the issue note"]
 fn pour_water_80_works() {
     pour_works("water", 80);
 }
@@ -65,7 +64,6 @@ fn pour_coke_60_works() {
 }
 
 #[test]
-#[ignore = "known: ends about 2.0 % short (77.99 % with seed 3): a foam misread near the rim restarts the level filter; see the issue note"]
 fn pour_coke_80_works() {
     pour_works("coke", 80);
 }
