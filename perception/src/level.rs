@@ -203,9 +203,9 @@ pub fn measure_levels(
         } else {
             percentile(&mut scratch.band, 0.7)
         };
-        let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
-        let ratio = mean(&scratch.band_ratio);
-        let chroma_gain = mean(&scratch.band_chroma);
+        // Medians: the stream in front of the foam must not outvote it.
+        let ratio = median(&mut scratch.band_ratio);
+        let chroma_gain = median(&mut scratch.band_chroma);
         // Foam is opaque and bright: brighter than what was behind it, or
         // as bright but with its own (cream) colour. Liquid darkens or tints.
         // A clear drink brightens a dark table by its tint (about 1.1), so
