@@ -48,7 +48,19 @@ struct SimArgs {
     /// Sim time to wait after the can is upright before reading the scale, s.
     #[arg(long, default_value_t = 3.0)]
     settle_s: f64,
-    /// Show what the data files offer (drinks, containers) and exit.
+    /// Draw every physical parameter of the world from its range with this
+    /// seed (0: nominal values).
+    #[arg(long, default_value_t = 0)]
+    perturb: u64,
+    /// Scripted changes of the scene: plain, no-cup-then-cup,
+    /// mug-then-glass, cup-removed.
+    #[arg(long, default_value = "plain")]
+    scenario: String,
+    /// How long (sim s) to wait for a glass when there is none or it is
+    /// opaque, before giving up.
+    #[arg(long, default_value_t = 30.0)]
+    wait_for_glass_s: f64,
+    /// Show what the data files offer (drinks, containers, scenarios) and exit.
     #[arg(long)]
     list: bool,
 }
@@ -79,7 +91,13 @@ fn sim(args: SimArgs) -> ExitCode {
         progress: !args.json,
         max_sim_s: args.max_sim_s,
         settle_s: args.settle_s,
-        sim_args: Vec::new(),
+        sim_args: vec![
+            "--perturb".into(),
+            args.perturb.to_string(),
+            "--scenario".into(),
+            args.scenario,
+        ],
+        wait_for_glass_s: args.wait_for_glass_s,
     };
     match sim_pour::run(&request) {
         Ok(summary) => {

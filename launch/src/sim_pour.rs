@@ -33,6 +33,8 @@ pub struct SimPour {
     pub settle_s: f64,
     /// Extra arguments for pour-sim (camera, perturbation, scenario).
     pub sim_args: Vec<String>,
+    /// How long (sim s) to wait for the operator to place a glass.
+    pub wait_for_glass_s: f64,
 }
 
 /// How long the children get to connect to each other, wall time.
@@ -41,6 +43,8 @@ const STARTUP: Duration = Duration::from_secs(30);
 const ABORT_GRACE: Duration = Duration::from_secs(10);
 /// Foam thinner than this (fraction of container height) counts as settled.
 const FOAM_SETTLED: f64 = 0.003;
+/// A glass must be seen this long (sim ns) before the request goes again.
+const GLASS_STEADY_NS: u64 = 1_000_000_000;
 /// Estimates the launcher keeps for the final vision level.
 const ESTIMATES_KEPT: usize = 512;
 /// The final vision level is from a frame this much older than the final
@@ -53,6 +57,11 @@ const FOAM_WAIT_MAX_S: f64 = 60.0;
 pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
     let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
     let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
+    if let Some(i) = p.sim_args.iter().position(|a| a == "--scenario") {
+        if let Some(name) = p.sim_args.get(i + 1) {
+            sim::scenario::Scenario::parse(name).map_err(|e| anyhow!("{e}"))?;
+        }
+    }
     if !(p.target_pct > 0.0 && p.target_pct <= 100.0) {
         bail!(
             "target {} % is outside 0-100 (exclusive of 0)",
@@ -128,14 +137,20 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             bail!("interrupted during start-up");
         }
     }
-    let request_id = 1;
+    let mut request_id = 1;
     let name = |s: &str| FixedName::new(s).ok_or_else(|| anyhow!("name '{s}' is too long"));
-    requests.send_copy(PourRequest::pour(
+    let request = PourRequest::pour(
         request_id,
         (p.target_pct / 100.0) as f32,
         name(&p.drink)?,
         name(&p.container)?,
-    ))?;
+    );
+    requests.send_copy(request)?;
+    // The pre-pour dialogue: a missing or opaque container ends the request
+    // with NoContainer / OpaqueContainer; the operator is asked to fix it
+    // and the request goes again once perception sees a glass.
+    let mut waiting_for_glass: Option<(Outcome, u64)> = None;
+    let mut gave_up_on_glass = false;
 
     let mut watch = Watch::default();
     let mut aborting: Option<Instant> = None;
@@ -151,7 +166,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         }
         while let Some(s) = status.receive()? {
             if s.validate().is_ok() && s.request_id == request_id {
-                watch.status = Some(*s);
+                watch.status_seen(*s);
             }
         }
         while let Some(r) = scale.receive()? {
@@ -159,7 +174,10 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 watch.scale_seen(*r);
                 // The first reading that meets the end condition is the
                 // result: chosen by sim time, so the same under a seed.
-                if let Some(done_s) = watch.finished_at_s() {
+                let fixable = watch
+                    .status
+                    .is_some_and(|s| matches!(s.outcome(), Some(Outcome::NoContainer | Outcome::OpaqueContainer)));
+                if let Some(done_s) = watch.finished_at_s().filter(|_| !fixable || gave_up_on_glass) {
                     let waited = r.time_ns as f64 * 1e-9 - done_s;
                     let foam = f64::from(r.truth_foam_top_level - r.truth_level);
                     if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
@@ -197,6 +215,38 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         }
         if watch.final_reading.is_some() {
             break;
+        }
+        if let Some(s) = watch.status.filter(|s| s.stage() == Some(Stage::Finished)) {
+            let fixable = matches!(s.outcome(), Some(Outcome::NoContainer | Outcome::OpaqueContainer));
+            if fixable && waiting_for_glass.is_none() && aborting.is_none() && !gave_up_on_glass {
+                let asked = s.outcome().unwrap_or(Outcome::NoContainer);
+                eprintln!(
+                    "pour: {}",
+                    if asked == Outcome::NoContainer {
+                        "no container in view: please place a transparent cup under the can"
+                    } else {
+                        "the container is not transparent, its level cannot be seen: please use a glass"
+                    }
+                );
+                waiting_for_glass = Some((asked, s.time_ns));
+            }
+        }
+        if let Some((asked, since_ns)) = waiting_for_glass {
+            let now_ns = watch.scale.map_or(0, |r| r.time_ns);
+            if watch.glass_seen_since(GLASS_STEADY_NS) {
+                request_id += 1;
+                requests.send_copy(PourRequest { request_id, ..request })?;
+                watch.restart();
+                waiting_for_glass = None;
+            } else if now_ns.saturating_sub(since_ns) > (p.wait_for_glass_s * 1e9) as u64 {
+                eprintln!(
+                    "pour: gave up waiting for {} after {} s",
+                    if asked == Outcome::NoContainer { "a container" } else { "a glass" },
+                    p.wait_for_glass_s
+                );
+                gave_up_on_glass = true;
+                waiting_for_glass = None;
+            }
         }
         if sim_s > p.max_sim_s {
             eprintln!("pour: no end after {} s of sim time, aborting", p.max_sim_s);
@@ -303,6 +353,27 @@ struct Watch {
 }
 
 impl Watch {
+    fn status_seen(&mut self, s: ControllerStatus) {
+        self.status = Some(s);
+    }
+
+    /// A new request went out: forget how the last one ended.
+    fn restart(&mut self) {
+        self.status = None;
+        self.finished_at_ns = None;
+    }
+
+    /// Perception has shown a present, transparent container in every
+    /// estimate of the last `steady_ns` of sim time.
+    fn glass_seen_since(&self, steady_ns: u64) -> bool {
+        let Some(newest) = self.estimates.back() else { return false };
+        let from = newest.capture_time_ns.saturating_sub(steady_ns);
+        let recent: Vec<_> = self.estimates.iter().filter(|e| e.capture_time_ns >= from).collect();
+        recent.len() >= 10
+            && recent.iter().all(|e| e.container_present && e.container_transparent)
+            && self.estimates.front().is_some_and(|e| e.capture_time_ns < from)
+    }
+
     fn scale_seen(&mut self, r: ScaleReading) {
         self.max_tilt_rad = self.max_tilt_rad.max(f64::from(r.truth_tilt_rad));
         self.scale = Some(r);

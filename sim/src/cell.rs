@@ -10,6 +10,7 @@ use crate::container::Container;
 use crate::drink::Drink;
 use crate::perturb::Perturbation;
 use crate::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use crate::scenario::{Scenario, CHANGE_AT_MS, REMOVE_AT_MS};
 use crate::world::{World, WorldConfig};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
@@ -42,6 +43,8 @@ pub struct CellConfig {
     pub frame_period_ms: f64,
     /// From exposure to the frame reaching perception, ms of sim time.
     pub camera_latency_ms: u64,
+    /// Scripted changes of the scene.
+    pub scenario: Scenario,
 }
 
 /// Lockstep: how long to wait for a peer before counting it as missing.
@@ -114,11 +117,30 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let wake_perception = wake_perception_topic.notifier_builder().create()?;
     let wake_me = instance.wake_sim(&node)?.listener_builder().create()?;
 
-    let mut world_config = WorldConfig::new(config.drink.clone(), config.container.clone());
-    world_config.perturbation = config.perturbation;
-    let mut world = World::new(world_config).map_err(|e| anyhow!("cannot build the world: {e}"))?;
+    let build_world = |container: Option<Container>| {
+        let mut world_config = WorldConfig::new(config.drink.clone(), container);
+        world_config.perturbation = config.perturbation;
+        World::new(world_config).map_err(|e| anyhow!("cannot build the world: {e}"))
+    };
+    let mug = match config.scenario {
+        Scenario::MugThenGlass => Some(
+            Container::load("mug")
+                .map_err(|e| anyhow!("{e}"))?
+                .ok_or_else(|| anyhow!("the mug data file has no container"))?,
+        ),
+        _ => None,
+    };
+    let mut world = build_world(mug.clone().or_else(|| config.container.clone()))?;
+    if config.scenario == Scenario::NoCupThenCup {
+        world.set_container_present(false);
+    }
+    // Every view the run needs, traced before the clock starts.
     let look = config.container.as_ref().map(container_look);
     let mut renderer = Renderer::new(&config.camera, look.as_ref(), config.seed);
+    let mut empty_table = Renderer::new(&config.camera, None, config.seed);
+    let mut mug_view = mug
+        .as_ref()
+        .map(|m| Renderer::new(&config.camera, Some(&container_look(m)), config.seed));
     let mut arm = Arm::new();
     let frame_bytes = renderer.frame_bytes();
     let (width, height) = renderer.size();
@@ -189,12 +211,32 @@ pub fn run(config: &CellConfig) -> Result<()> {
             None => arm.hold(),
         }
         world.step(1e-3, arm.tilt_rad());
+        match config.scenario {
+            Scenario::NoCupThenCup if tick == CHANGE_AT_MS => world.set_container_present(true),
+            Scenario::MugThenGlass if tick == CHANGE_AT_MS => {
+                if world.can_ml() < world.initial_ml() - 1e-6 {
+                    eprintln!("pour-sim: something was poured into the mug; it stays");
+                } else {
+                    world = build_world(config.container.clone())?;
+                    mug_view = None;
+                }
+            }
+            Scenario::CupRemoved if tick == REMOVE_AT_MS => world.set_container_present(false),
+            _ => {}
+        }
 
         // Camera: expose now, deliver after the camera's latency.
         let frame_tick = (next_frame as f64 * config.frame_period_ms).round() as u64;
         if tick >= frame_tick {
             if let Some(mut pixels) = free.pop() {
-                renderer.render(&scene_of(&world), &mut pixels);
+                let view = if !world.container_present() {
+                    &mut empty_table
+                } else if let Some(mug) = mug_view.as_mut() {
+                    mug
+                } else {
+                    &mut renderer
+                };
+                view.render(&scene_of(&world), &mut pixels);
                 pending.push_back(PendingFrame {
                     deliver_tick: tick + config.camera_latency_ms,
                     seq: next_frame,

@@ -11,5 +11,6 @@ pub mod drink;
 pub mod foam;
 pub mod perturb;
 pub mod render;
+pub mod scenario;
 pub mod stream;
 pub mod world;

@@ -35,7 +35,10 @@ struct Args {
     /// From exposure to the frame reaching perception, ms.
     #[arg(long, default_value_t = 25)]
     camera_latency_ms: u64,
-    /// List drinks and containers, then exit.
+    /// Scripted changes of the scene (see --list).
+    #[arg(long, default_value = "plain")]
+    scenario: String,
+    /// List drinks, containers and scenarios, then exit.
     #[arg(long)]
     list: bool,
 }
@@ -45,6 +48,9 @@ fn main() -> ExitCode {
     if args.list {
         println!("drinks:     {}", Drink::list().join(", "));
         println!("containers: {}", Container::list().join(", "));
+        for (_, name, what) in sim::scenario::SCENARIOS {
+            println!("scenario    {name}: {what}");
+        }
         return ExitCode::SUCCESS;
     }
     match run(args) {
@@ -71,6 +77,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         },
         frame_period_ms: 1000.0 / 60.0,
         camera_latency_ms: args.camera_latency_ms,
+        scenario: sim::scenario::Scenario::parse(&args.scenario)?,
     };
     cell::run(&config)
 }
