@@ -6,6 +6,7 @@
 //! and container names, densities, volume curves) through `sim`, and meets
 //! the other processes only through shared memory.
 
+pub mod bench;
 pub mod report;
 pub mod sim_pour;
 pub mod supervisor;

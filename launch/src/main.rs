@@ -17,6 +17,42 @@ enum Command {
     /// Pour in simulation: starts pour-sim, perception and rt-control,
     /// sends the request, waits for the end and reports.
     Sim(SimArgs),
+    /// Benchmarks and experiments (figures for BENCHMARKS.md).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// A population of simulated pours: every drink x target x seed, one
+    /// after another; prints a Markdown table of level errors and pour
+    /// times, and the run speed against real time.
+    Pours(PoursArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct PoursArgs {
+    /// Drinks, comma separated.
+    #[arg(long, default_value = "coke,water", value_delimiter = ',')]
+    drinks: Vec<String>,
+    /// Container.
+    #[arg(long, default_value = "cup")]
+    container: String,
+    /// Targets, % of the container's height, comma separated.
+    #[arg(long, default_value = "40,60,80", value_delimiter = ',')]
+    targets: Vec<f64>,
+    /// Seeds: a range `1-5` or a list `1,3`.
+    #[arg(long, default_value = "1-5")]
+    seeds: String,
+    /// Also draw the world's parameters from their ranges with each seed.
+    #[arg(long)]
+    perturb: bool,
+    /// Camera placement (see pour sim --list).
+    #[arg(long)]
+    camera: Option<String>,
+    /// Print every run's JSON summary too.
+    #[arg(long)]
+    each: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -69,6 +105,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Sim(args) => sim(args),
+        Command::Bench(BenchCommand::Pours(args)) => bench_pours(args),
     }
 }
 
@@ -117,6 +154,50 @@ fn sim(args: SimArgs) -> ExitCode {
             } else {
                 ExitCode::FAILURE
             }
+        }
+        Err(e) => {
+            eprintln!("pour: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn bench_pours(args: PoursArgs) -> ExitCode {
+    let seeds = match launch::bench::parse_seeds(&args.seeds) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("pour: --seeds {}: {e}", args.seeds);
+            return ExitCode::from(2);
+        }
+    };
+    let population = launch::bench::Population {
+        drinks: args.drinks,
+        container: args.container,
+        targets_pct: args.targets,
+        seeds,
+        perturb: args.perturb,
+        camera: args.camera,
+    };
+    let each = args.each;
+    let result = launch::bench::run(&population, |s| {
+        if each {
+            if let Ok(text) = serde_json::to_string(s) {
+                println!("{text}");
+            }
+        } else {
+            eprintln!(
+                "{} {} {:.0} % seed {}: {} {:.2} % in {:.1} s",
+                s.drink, s.container, s.target_pct, s.seed, s.outcome, s.final_level_pct_scale, s.pour_time_s
+            );
+        }
+    });
+    match result {
+        Ok((rows, mut speed)) => {
+            print!("{}", launch::bench::markdown(&rows));
+            let p50 = launch::bench::percentile(&mut speed, 0.5);
+            let p10 = launch::bench::percentile(&mut speed, 0.1);
+            println!("\nrun speed (sim time / wall time): median {p50:.1}x, p10 {p10:.1}x over {} runs", speed.len());
+            ExitCode::SUCCESS
         }
         Err(e) => {
             eprintln!("pour: {e:#}");
