@@ -53,10 +53,12 @@ pub struct ControllerConfig {
     /// Fastest the tilt goal may move under the pour law, rad/s (0.35).
     pub tilt_goal_speed_max_rad_s: f64,
     /// Stop when the predicted level plus rate * this reaches the target, ms
-    /// (400 ms: the return to the dead zone takes ~0.4 s at the shaper's
-    /// limits and keeps pouring meanwhile at a falling rate, and liquid in
-    /// flight from lip to cup lands ~0.15 s after the stop; the perception
-    /// latency is already undone by predicting the level at the present tick).
+    /// (150 ms: a can's flow stops within a few degrees of the return, about
+    /// 0.1 s at the shaper's limits, and liquid in flight from lip to cup
+    /// lands ~0.15 s after the stop, while the level filter's rate lags the
+    /// falling flow at the end; measured on pour-sim, see BENCHMARKS.md; the
+    /// perception latency is already undone by predicting the level at the
+    /// present tick).
     pub stop_lookahead_ms: u64,
     /// The controller's own capacity limit, fraction of container height
     /// (0.92: a rim margin for foam and slosh), never exceeded whatever the
@@ -92,7 +94,8 @@ pub struct ControllerConfig {
     /// (0.03: foam keeps rising for a moment after the flow stops).
     pub foam_capacity_margin: f64,
     /// Foam must fall this far below the target to resume pouring, fraction
-    /// (0.01: hysteresis against toggling on perception noise).
+    /// (0.01: hysteresis against toggling on perception noise), or halfway
+    /// to the liquid where that is nearer (foam never falls below it).
     pub foam_resume_hysteresis: f64,
     /// Least time between two foam back-offs, ms (500: lets the foam answer
     /// the previous one).

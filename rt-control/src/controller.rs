@@ -565,7 +565,15 @@ impl Controller {
                         (self.hold_goal_rad - c.foam_backoff_rad).max(c.pour_min_tilt_rad);
                     self.last_backoff_ns = Some(now);
                 }
-                if fresh && foam < self.target_level - c.foam_resume_hysteresis {
+                // The foam top never falls below the liquid: with the liquid
+                // within twice the hysteresis of the target, the foam has to
+                // fall only halfway to it, or a can that has stopped pouring
+                // at the held tilt would hold forever.
+                let hysteresis = c
+                    .foam_resume_hysteresis
+                    .min(0.5 * (self.target_level - liquid))
+                    .max(0.0);
+                if fresh && foam < self.target_level - hysteresis {
                     self.law = PourLaw::new(self.hold_goal_rad);
                     self.set_stage(Stage::Pouring, now);
                     return self.pid(liquid, fit.rate_per_s, fresh, dt_s);
@@ -755,6 +763,40 @@ mod tests {
             c.target_level(),
             config.capacity_level - config.capacity_margin
         );
+    }
+
+    #[test]
+    fn foam_hold_with_liquid_near_target_resumes_works() {
+        // The liquid 0.5 % short of the target and not rising (the can has
+        // drained to its lip at the held tilt), the foam settled to just above
+        // it: the foam can never fall the full hysteresis (1 %) below the
+        // target, and the hold must still end.
+        let mut c = Controller::new(ControllerConfig::default()).unwrap();
+        let name = FixedName::new("coke").unwrap();
+        // Frame k is captured at k * 17 ms and arrives 30 ms later.
+        let frame = |ms: u64, foam: f32| {
+            let k = (ms - 30) / 17;
+            let mut e = estimate(k + 1, k * 17 * MS, 0.595);
+            e.foam_top_level = foam;
+            e
+        };
+        let request = PourRequest::pour(1, 0.6, name, name);
+        tick(&mut c, 30 * MS, Some(frame(30, 0.65)), Some(request));
+        tick(&mut c, 31 * MS, Some(frame(31, 0.65)), None);
+        assert_eq!(c.stage(), Stage::HoldForFoam);
+        let mut resumed_ms = None;
+        for ms in 32..6_000u64 {
+            let foam = if ms < 2_000 { 0.65 } else { 0.597 };
+            tick(&mut c, ms * MS, Some(frame(ms, foam)), None);
+            if c.stage() != Stage::HoldForFoam {
+                resumed_ms = Some(ms);
+                break;
+            }
+        }
+        assert_eq!(c.stage(), Stage::Pouring);
+        // Once the foam fit has settled (one 300 ms window after the change).
+        let resumed_ms = resumed_ms.unwrap();
+        assert!((2_000..2_400).contains(&resumed_ms), "{resumed_ms}");
     }
 
     #[test]

@@ -25,9 +25,33 @@ fn assert_setpoints_within_limits(run: &Run) {
     assert!(v <= limits.velocity_rad_s + 1e-9, "velocity {v}");
     assert!(a <= limits.acceleration_rad_s2 + 1e-6, "acceleration {a}");
     assert!(j <= limits.jerk_rad_s3 + 1e-3, "jerk {j}");
+    // The shaper lands on upright to within rounding (it may end a return
+    // at -1e-14 rad): the same allowance as at the largest tilt.
     for t in &run.ticks {
-        assert!(t.out.tilt_cmd_rad >= 0.0 && t.out.tilt_cmd_rad <= c.max_tilt_rad + 1e-12);
+        assert!(t.out.tilt_cmd_rad >= -1e-12 && t.out.tilt_cmd_rad <= c.max_tilt_rad + 1e-12);
     }
+}
+
+/// The tilt goal through each stretch of HoldForFoam, without repeats. The
+/// retained-volume can stops pouring while held, so a foamy pour holds,
+/// resumes and holds again; each hold starts where the shaper can stop.
+fn hold_goals(run: &Run) -> Vec<Vec<f32>> {
+    let mut holds: Vec<Vec<f32>> = Vec::new();
+    let mut holding = false;
+    for t in &run.ticks {
+        let hold = t.out.status.stage() == Some(Stage::HoldForFoam);
+        if hold {
+            if !holding {
+                holds.push(Vec::new());
+            }
+            let goals = holds.last_mut().unwrap();
+            if goals.last() != Some(&t.out.status.tilt_goal_rad) {
+                goals.push(t.out.status.tilt_goal_rad);
+            }
+        }
+        holding = hold;
+    }
+    holds
 }
 
 /// Time from the first tick in `stage` to the first tick in Finished, s.
@@ -36,25 +60,26 @@ fn seconds_to_finished(run: &Run, from: u64) -> f64 {
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_reaches_target_within_one_percent_works() {
     let capacity = ControllerConfig::default().capacity_level;
     let mut worst: f64 = 0.0;
-    // Targets over the paper's range, plants that pour 1.5-3 % of the cup a
-    // second at 55 degrees, three noise seeds each.
-    for (target, rate_at_55, seed) in [0.3f32, 0.4, 0.6, 0.8, 0.9]
+    // Targets over the paper's range; cans that pour 0.25-0.75 of the cup
+    // a second per radian past their lip (the 3 %/s of the approach comes
+    // 7-2 degrees past it; the initial pour dumps at up to 11-33 %/s);
+    // three noise seeds each.
+    for (target, flow_gain, seed) in [0.3f32, 0.4, 0.6, 0.8, 0.9]
         .into_iter()
-        .flat_map(|t| [0.015, 0.02, 0.03].map(|r| (t, r)))
-        .flat_map(|(t, r)| [1, 2, 3].map(|s| (t, r, s)))
+        .flat_map(|t| [0.25, 0.5, 0.75].map(|g| (t, g)))
+        .flat_map(|(t, g)| [1, 2, 3].map(|s| (t, g, s)))
     {
         let run = run(&Scenario {
             target,
-            rate_at_55,
+            flow_gain,
             seed,
             ..Scenario::default()
         });
         let error = run.final_level - f64::from(target);
-        let case = format!("target {target} rate {rate_at_55} seed {seed}");
+        let case = format!("target {target} gain {flow_gain} seed {seed}");
         assert_eq!(run.outcome(), Outcome::Done, "{case}");
         assert_eq!(run.stage(), Stage::Finished, "{case}");
         assert!(error.abs() < 0.01, "{case}: final {}", run.final_level);
@@ -86,13 +111,12 @@ fn pour_reaches_target_within_one_percent_works() {
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_above_capacity_stops_at_capacity_works() {
     let capacity = ControllerConfig::default().capacity_level;
-    for (rate_at_55, seed) in [(0.015, 1), (0.02, 2), (0.03, 3)] {
+    for (flow_gain, seed) in [(0.25, 1), (0.5, 2), (0.75, 3)] {
         let run = run(&Scenario {
             target: 1.0,
-            rate_at_55,
+            flow_gain,
             seed,
             ..Scenario::default()
         });
@@ -144,7 +168,6 @@ fn pour_estimates_stop_mid_pour_times_out_upright_works() {
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_frame_gaps_never_raise_the_goal_works() {
     // Perception drops frames in bursts (every 7th to 10th of 10): the
     // goal may only hold or fall while the newest estimate is stale, and the
@@ -195,14 +218,8 @@ fn pour_foam_above_target_holds_then_done_works() {
     let at_hold = &run.ticks[(hold / MS) as usize];
     assert!(at_hold.level < 0.6 && at_hold.foam_top > 0.58);
     // Holding never raised the tilt.
-    let mut previous = f32::INFINITY;
-    for t in run
-        .ticks
-        .iter()
-        .filter(|t| t.out.status.stage() == Some(Stage::HoldForFoam))
-    {
-        assert!(t.out.status.tilt_goal_rad <= previous);
-        previous = t.out.status.tilt_goal_rad;
+    for goals in hold_goals(&run) {
+        assert!(goals.windows(2).all(|w| w[1] <= w[0]), "{goals:?}");
     }
     assert_setpoints_within_limits(&run);
 }
@@ -212,8 +229,8 @@ fn pour_heavy_foam_backs_off_below_the_rim_works() {
     let config = ControllerConfig::default();
     let run = run(&Scenario {
         target: 0.6,
-        foam_gain_s: 12.0,
-        foam_tau_s: 1.5,
+        foam_gain_s: 8.0,
+        foam_tau_s: 1.0,
         ..Scenario::default()
     });
     assert_eq!(run.outcome(), Outcome::Done, "{:?}", run.stages());
@@ -224,36 +241,33 @@ fn pour_heavy_foam_backs_off_below_the_rim_works() {
         "foam over the rim: {}",
         run.max_foam_top
     );
-    // Foam near the capacity backed the held tilt off in 3-degree steps,
-    // never below the PID's floor.
-    let mut goals: Vec<f32> = run
-        .ticks
-        .iter()
-        .filter(|t| t.out.status.stage() == Some(Stage::HoldForFoam))
-        .map(|t| t.out.status.tilt_goal_rad)
-        .collect();
-    goals.dedup();
-    assert!(goals.len() >= 3, "{goals:?}");
-    for w in goals.windows(2) {
-        let step = f64::from(w[0] - w[1]);
-        assert!(
-            (step - config.foam_backoff_rad).abs() < 1e-5
-                || f64::from(w[1]) == config.pour_min_tilt_rad
-        );
+    // Foam near the capacity backed the held tilt off, at least twice, in
+    // 3-degree steps, never below the PID's floor.
+    let holds = hold_goals(&run);
+    let backoffs: usize = holds.iter().map(|goals| goals.len() - 1).sum();
+    assert!(backoffs >= 2, "{holds:?}");
+    for goals in &holds {
+        for w in goals.windows(2) {
+            let step = f64::from(w[0] - w[1]);
+            assert!(
+                (step - config.foam_backoff_rad).abs() < 1e-5
+                    || f64::from(w[1]) == config.pour_min_tilt_rad,
+                "{goals:?}"
+            );
+        }
+        assert!(goals
+            .iter()
+            .all(|g| f64::from(*g) >= config.pour_min_tilt_rad - 1e-6));
     }
-    assert!(goals
-        .iter()
-        .all(|g| f64::from(*g) >= config.pour_min_tilt_rad - 1e-6));
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_foam_settles_and_pouring_resumes_works() {
     // A burst of foam at the start of the pour, which then settles.
     let run = run(&Scenario {
         target: 0.6,
-        foam_gain_s: 12.0,
-        foam_tau_s: 1.5,
+        foam_gain_s: 8.0,
+        foam_tau_s: 1.0,
         foam_until_ns: 3_500 * MS,
         ..Scenario::default()
     });
@@ -344,7 +358,7 @@ fn pour_container_lost_fails() {
 fn pour_can_runs_empty_fails() {
     let run = run(&Scenario {
         target: 0.8,
-        can_budget: 0.3,
+        can_content: 0.3,
         ..Scenario::default()
     });
     assert_eq!(run.outcome(), Outcome::CanEmpty, "{:?}", run.stages());
@@ -399,7 +413,6 @@ fn pour_arm_fault_recovery_returns_upright_smoothly_works() {
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_twice_in_a_row_works() {
     let run = run(&Scenario {
         target: 0.4,
@@ -417,7 +430,6 @@ fn pour_twice_in_a_row_works() {
 }
 
 #[test]
-#[ignore = "final-level bounds tuned for the earlier PID law; the cascade law is checked end to end in tests/tests/pour_end_to_end.rs until the toy plant is retuned"]
 fn pour_request_while_busy_is_ignored_works() {
     let run = run(&Scenario {
         second_request: Some((3_000 * MS, 0.2)),

@@ -1,8 +1,19 @@
-//! A toy plant for the controller's tests: the level rises at a rate
-//! proportional to how far the tilt is past 30 degrees, foam grows with the
-//! flow and settles, and a camera delivers estimates every 16.7 ms with
-//! 30 ms of latency and a little seeded noise. Deliberately crude and
-//! independent of the controller's own can model (and of `sim`).
+//! A toy plant for the controller's tests: a can that keeps what lies below
+//! its lip, foam that grows with the flow and settles, and a camera that
+//! delivers estimates every 16.7 ms with 30 ms of latency and a little
+//! seeded noise. Deliberately crude and independent of the controller's own
+//! can model (and of `sim`).
+//!
+//! The can (a retained-volume model): what is left in it sits at the lip at
+//! its lip angle, 30 degrees when full, climbing linearly to 110 degrees as
+//! it empties (a mouth in the lid lies inside the rim, so a little stays
+//! past 90). It pours in proportion to how far the tilt is past that angle.
+//! So, as with a real can, the tilt that gives a flow rises as the can
+//! empties; held still, the can drains toward its lip and the flow dies
+//! away; tilted back below the lip angle, a few degrees at the rates of an
+//! approach, it stops at once, which is what the default stop lookahead is
+//! set for. The initial pour to 55 degrees dumps about a third of a full
+//! can.
 
 #![allow(dead_code)]
 
@@ -43,16 +54,20 @@ impl Noise {
 #[derive(Clone, Copy)]
 pub struct Scenario {
     pub start_level: f64,
-    /// Level rate at 55 degrees, fraction/s (25 degrees past the dead zone).
-    pub rate_at_55: f64,
+    /// Level rate per radian of tilt past the lip angle, fraction/s/rad
+    /// (0.5: the 3 %/s of an approach comes 3.4 degrees past the lip; the
+    /// initial pour, 25 degrees past it, dumps at about 20 %/s).
+    pub flow_gain: f64,
     pub target: f32,
     /// Foam height made per unit of level rate (s), and its settling time.
     pub foam_gain_s: f64,
     pub foam_tau_s: f64,
     /// Foam is made only before this time (a burst of released gas).
     pub foam_until_ns: u64,
-    /// Level the can can still deliver (for CanEmpty).
-    pub can_budget: f64,
+    /// What the full can holds, as a level in the cup (fraction; 1.0: a
+    /// can the size of the cup, as the paper's). A smaller can's lip angle
+    /// climbs faster, and it runs empty sooner (CanEmpty).
+    pub can_content: f64,
     pub container_present: bool,
     pub container_transparent: bool,
     /// Time (from the first tick) after which the camera delivers nothing.
@@ -77,12 +92,12 @@ impl Default for Scenario {
     fn default() -> Self {
         Scenario {
             start_level: 0.1,
-            rate_at_55: 0.02,
+            flow_gain: 0.5,
             target: 0.6,
             foam_gain_s: 0.0,
             foam_tau_s: 2.0,
             foam_until_ns: u64::MAX,
-            can_budget: f64::INFINITY,
+            can_content: 1.0,
             container_present: true,
             container_transparent: true,
             camera_stop_ns: None,
@@ -95,7 +110,7 @@ impl Default for Scenario {
             duration_ns: 60_000 * MS,
             noise: 0.002,
             seed: 1,
-            config: toy_plant_config(),
+            config: ControllerConfig::default(),
         }
     }
 }
@@ -168,7 +183,7 @@ pub fn run_with(
     let mut noise = Noise::new(scenario.seed);
     let mut level = scenario.start_level;
     let mut foam = 0.0;
-    let mut budget = scenario.can_budget;
+    let mut in_can = scenario.can_content;
     let mut tilt = 0.0;
     let mut in_flight: VecDeque<(u64, LevelEstimate)> = VecDeque::new();
     let mut delivered: Option<LevelEstimate> = None;
@@ -178,7 +193,6 @@ pub fn run_with(
     let mut out = Outputs::default();
     let mut ticks = Vec::with_capacity((scenario.duration_ns / MS) as usize + 1);
     let (mut max_level, mut max_foam_top) = (level, level);
-    let gain = scenario.rate_at_55 / deg(25.0);
     let dt = 1e-3;
     let name = FixedName::new("coke").unwrap();
     let cup = FixedName::new("cup").unwrap();
@@ -187,14 +201,11 @@ pub fn run_with(
     while t <= scenario.duration_ns {
         let now = T0_NS + t;
         // Plant: the measured tilt is last tick's command (stiff position
-        // control); the level rises past 30 degrees while the can has some.
-        let rate = if budget > 0.0 {
-            gain * (tilt - deg(30.0)).max(0.0)
-        } else {
-            0.0
-        };
-        let rise = (rate * dt).min(budget);
-        budget -= rise;
+        // control); the can pours while the tilt is past its lip angle.
+        let rate =
+            scenario.flow_gain * (tilt - lip_angle_rad(in_can, scenario.can_content)).max(0.0);
+        let rise = (rate * dt).min(in_can);
+        in_can -= rise;
         level += rise;
         let foaming = if t < scenario.foam_until_ns {
             scenario.foam_gain_s
@@ -280,6 +291,17 @@ pub fn run_with(
     }
 }
 
+/// Lip angle of the toy can when full, rad (30 degrees).
+pub const LIP_FULL_RAD: f64 = 30f64.to_radians();
+/// Lip angle of the toy can when empty, rad (110 degrees).
+pub const LIP_EMPTY_RAD: f64 = 110f64.to_radians();
+
+/// Tilt at which `in_can` (of a full can's `content`) sits at the lip, rad.
+pub fn lip_angle_rad(in_can: f64, content: f64) -> f64 {
+    let emptied = (1.0 - in_can / content).clamp(0.0, 1.0);
+    LIP_FULL_RAD + (LIP_EMPTY_RAD - LIP_FULL_RAD) * emptied
+}
+
 pub fn run(scenario: &Scenario) -> Run {
     run_with(scenario, |c, i, o| c.step(i, o))
 }
@@ -294,15 +316,4 @@ pub fn max_differences(p: &[f64]) -> (f64, f64, f64) {
         j = j.max(((w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]) / (dt * dt * dt)).abs());
     }
     (v, a, j)
-}
-
-/// The defaults, but with the stop lookahead this toy plant needs: its flow
-/// follows the tilt down to 30 degrees, so it keeps pouring all through the
-/// return (a real can stops within a few degrees of the return, which is
-/// what the default lookahead is set for).
-pub fn toy_plant_config() -> ControllerConfig {
-    ControllerConfig {
-        stop_lookahead_ms: 450,
-        ..ControllerConfig::default()
-    }
 }
