@@ -97,7 +97,10 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
 }
 
 fn row(drink: &str, container: &str, target: f64, runs: &[Summary]) -> Row {
-    let errors: Vec<f64> = runs.iter().map(|s| (s.final_level_pct_scale - target).abs()).collect();
+    let errors: Vec<f64> = runs
+        .iter()
+        .map(|s| (s.final_level_pct_scale - target).abs())
+        .collect();
     let n = runs.len().max(1) as f64;
     Row {
         drink: drink.to_string(),

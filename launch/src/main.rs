@@ -187,7 +187,13 @@ fn bench_pours(args: PoursArgs) -> ExitCode {
         } else {
             eprintln!(
                 "{} {} {:.0} % seed {}: {} {:.2} % in {:.1} s",
-                s.drink, s.container, s.target_pct, s.seed, s.outcome, s.final_level_pct_scale, s.pour_time_s
+                s.drink,
+                s.container,
+                s.target_pct,
+                s.seed,
+                s.outcome,
+                s.final_level_pct_scale,
+                s.pour_time_s
             );
         }
     });
@@ -196,7 +202,10 @@ fn bench_pours(args: PoursArgs) -> ExitCode {
             print!("{}", launch::bench::markdown(&rows));
             let p50 = launch::bench::percentile(&mut speed, 0.5);
             let p10 = launch::bench::percentile(&mut speed, 0.1);
-            println!("\nrun speed (sim time / wall time): median {p50:.1}x, p10 {p10:.1}x over {} runs", speed.len());
+            println!(
+                "\nrun speed (sim time / wall time): median {p50:.1}x, p10 {p10:.1}x over {} runs",
+                speed.len()
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -174,10 +174,16 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 watch.scale_seen(*r);
                 // The first reading that meets the end condition is the
                 // result: chosen by sim time, so the same under a seed.
-                let fixable = watch
-                    .status
-                    .is_some_and(|s| matches!(s.outcome(), Some(Outcome::NoContainer | Outcome::OpaqueContainer)));
-                if let Some(done_s) = watch.finished_at_s().filter(|_| !fixable || gave_up_on_glass) {
+                let fixable = watch.status.is_some_and(|s| {
+                    matches!(
+                        s.outcome(),
+                        Some(Outcome::NoContainer | Outcome::OpaqueContainer)
+                    )
+                });
+                if let Some(done_s) = watch
+                    .finished_at_s()
+                    .filter(|_| !fixable || gave_up_on_glass)
+                {
                     let waited = r.time_ns as f64 * 1e-9 - done_s;
                     let foam = f64::from(r.truth_foam_top_level - r.truth_level);
                     if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
@@ -217,7 +223,10 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             break;
         }
         if let Some(s) = watch.status.filter(|s| s.stage() == Some(Stage::Finished)) {
-            let fixable = matches!(s.outcome(), Some(Outcome::NoContainer | Outcome::OpaqueContainer));
+            let fixable = matches!(
+                s.outcome(),
+                Some(Outcome::NoContainer | Outcome::OpaqueContainer)
+            );
             if fixable && waiting_for_glass.is_none() && aborting.is_none() && !gave_up_on_glass {
                 let asked = s.outcome().unwrap_or(Outcome::NoContainer);
                 eprintln!(
@@ -235,13 +244,20 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             let now_ns = watch.scale.map_or(0, |r| r.time_ns);
             if watch.glass_seen_since(GLASS_STEADY_NS) {
                 request_id += 1;
-                requests.send_copy(PourRequest { request_id, ..request })?;
+                requests.send_copy(PourRequest {
+                    request_id,
+                    ..request
+                })?;
                 watch.restart();
                 waiting_for_glass = None;
             } else if now_ns.saturating_sub(since_ns) > (p.wait_for_glass_s * 1e9) as u64 {
                 eprintln!(
                     "pour: gave up waiting for {} after {} s",
-                    if asked == Outcome::NoContainer { "a container" } else { "a glass" },
+                    if asked == Outcome::NoContainer {
+                        "a container"
+                    } else {
+                        "a glass"
+                    },
                     p.wait_for_glass_s
                 );
                 gave_up_on_glass = true;
@@ -366,12 +382,23 @@ impl Watch {
     /// Perception has shown a present, transparent container in every
     /// estimate of the last `steady_ns` of sim time.
     fn glass_seen_since(&self, steady_ns: u64) -> bool {
-        let Some(newest) = self.estimates.back() else { return false };
+        let Some(newest) = self.estimates.back() else {
+            return false;
+        };
         let from = newest.capture_time_ns.saturating_sub(steady_ns);
-        let recent: Vec<_> = self.estimates.iter().filter(|e| e.capture_time_ns >= from).collect();
+        let recent: Vec<_> = self
+            .estimates
+            .iter()
+            .filter(|e| e.capture_time_ns >= from)
+            .collect();
         recent.len() >= 10
-            && recent.iter().all(|e| e.container_present && e.container_transparent)
-            && self.estimates.front().is_some_and(|e| e.capture_time_ns < from)
+            && recent
+                .iter()
+                .all(|e| e.container_present && e.container_transparent)
+            && self
+                .estimates
+                .front()
+                .is_some_and(|e| e.capture_time_ns < from)
     }
 
     fn scale_seen(&mut self, r: ScaleReading) {

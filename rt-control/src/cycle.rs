@@ -8,12 +8,16 @@ use iceoryx2::prelude::*;
 use rt_control::{q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{
-    ArmCommand, Instance, LevelEstimate, SequenceCheck, Stage, Validate, LAYOUT_VERSION, POUR_JOINT,
+    ArmCommand, Instance, LevelEstimate, SequenceCheck, Stage, Validate, LAYOUT_VERSION, NS_PER_MS,
+    POUR_JOINT,
 };
 use std::time::{Duration, Instant};
 
 /// Longest block on the tick event before looking at signals again.
 const WAIT: Duration = Duration::from_millis(100);
+/// At most this many missed ticks are caught up (more than 20 in a row and
+/// the robot has stopped anyway).
+const MAX_CATCH_UP_TICKS: u64 = 20;
 /// After SIGTERM, no tick for this long means the robot's clock has
 /// stopped (the robot holds position on its own): nothing left to do.
 const CLOCK_GONE: Duration = Duration::from_millis(500);
@@ -56,6 +60,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     let mut stopping: Option<Instant> = None;
     let mut iterations = 0u64;
     let mut last_tick_at = Instant::now();
+    let mut last_tick: Option<u64> = None;
     loop {
         iterations += 1;
         if iterations.is_multiple_of(64) && stopping.is_none() && node.wait(Duration::ZERO).is_err()
@@ -109,14 +114,23 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
             // Stopped from outside mid-pour: the can comes upright first.
             request = Some(shared_types::PourRequest::abort(controller.request_id()));
         }
-        let inputs = Inputs {
-            time_ns: state.time_ns,
-            tilt_rad: tilt_from_q7(state.q_rad[POUR_JOINT]),
-            arm_faults: state.faults,
-            estimate,
-            request,
-        };
-        controller.step(&inputs, &mut outputs);
+        // Ticks this process did not see (it was late) still passed on the
+        // robot: step through them, as libfranka's callback advances by the
+        // period it is given, so the setpoints stay smooth in robot time.
+        let missed = last_tick
+            .map_or(0, |t| state.tick.saturating_sub(t + 1))
+            .min(MAX_CATCH_UP_TICKS);
+        for k in (0..=missed).rev() {
+            let inputs = Inputs {
+                time_ns: state.time_ns - k * NS_PER_MS,
+                tilt_rad: tilt_from_q7(state.q_rad[POUR_JOINT]),
+                arm_faults: state.faults,
+                estimate,
+                request: if k == missed { request } else { None },
+            };
+            controller.step(&inputs, &mut outputs);
+        }
+        last_tick = Some(state.tick);
         // Only the pour joint moves; the others hold where the arm started.
         let mut q = *hold_joints.get_or_insert(state.q_rad);
         q[POUR_JOINT] = q7_from_tilt(outputs.tilt_cmd_rad);

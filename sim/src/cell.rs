@@ -50,6 +50,8 @@ pub struct CellConfig {
 /// Lockstep: how long to wait for a peer before counting it as missing.
 const LOCKSTEP_COMMAND_WAIT: Duration = Duration::from_millis(250);
 const LOCKSTEP_ESTIMATE_WAIT: Duration = Duration::from_secs(2);
+/// Real time: the least a controller gets to answer one tick.
+const REALTIME_ANSWER_BUDGET: Duration = Duration::from_micros(800);
 /// How long the peers get to connect.
 const CONNECT_WAIT: Duration = Duration::from_secs(20);
 /// Scale readings every this many ticks (100 Hz).
@@ -177,6 +179,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let mut next_frame = 0u64;
     let mut last_command_q = arm.joint_positions_rad();
     let mut warned_estimate = false;
+    let mut reported_fault = false;
     let mut tick = 0u64;
     loop {
         if tick.is_multiple_of(100) && node.wait(Duration::ZERO).is_err() {
@@ -201,7 +204,10 @@ pub fn run(config: &CellConfig) -> Result<()> {
 
         let tick_deadline = match config.clock {
             Clock::Lockstep => Instant::now() + LOCKSTEP_COMMAND_WAIT,
-            Clock::Realtime => start + Duration::from_micros((tick + 1) * 1000 - 100),
+            // Each packet gives the controller most of a cycle, even when
+            // the sim runs late (a frame was rendered in this tick).
+            Clock::Realtime => (start + Duration::from_micros((tick + 1) * 1000 - 100))
+                .max(Instant::now() + REALTIME_ANSWER_BUDGET),
         };
         match wait_command(&commands, &wake_me, tick, tick_deadline)? {
             Some(command) => {
@@ -209,6 +215,15 @@ pub fn run(config: &CellConfig) -> Result<()> {
                 arm.command(command.q_rad[POUR_JOINT]);
             }
             None => arm.hold(),
+        }
+        if arm.fault_bits() != 0 && !reported_fault {
+            eprintln!(
+                "pour-sim: the arm stopped on a reflex at {} ms (fault bits {:#x}, {} commands lost in a row)",
+                tick,
+                arm.fault_bits(),
+                arm.lost_in_a_row()
+            );
+            reported_fault = true;
         }
         world.step(1e-3, arm.tilt_rad());
         match config.scenario {

@@ -10,11 +10,17 @@ use sim::render::{CameraConfig, Renderer, Scene};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let container = Container::load(args.get(1).map_or("cup", String::as_str)).expect("container").expect("not none");
+    let container = Container::load(args.get(1).map_or("cup", String::as_str))
+        .expect("container")
+        .expect("not none");
     let drink = Drink::load(args.get(2).map_or("coke", String::as_str)).expect("drink");
     let level: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(0.5);
     let out = args.get(4).map_or("still.png", String::as_str);
-    let mut renderer = Renderer::new(&CameraConfig::default(), Some(&container_look(&container)), 1);
+    let mut renderer = Renderer::new(
+        &CameraConfig::default(),
+        Some(&container_look(&container)),
+        1,
+    );
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let (w, h) = renderer.size();
     let mut scene = Scene {
@@ -37,6 +43,19 @@ fn main() {
     scene.foam_top_m = scene.liquid_top_m;
     renderer.render(&scene, &mut frame);
     let e = estimator.estimate(&Rgb8::new(w, h, &frame).expect("size"), 10, 0);
-    println!("truth {level:.3} seen {:.3} foam {:.3} valid {} transparent {}", e.liquid_level, e.foam_top_level, e.level_valid(), e.container_transparent);
-    image::save_buffer(out, &frame, w as u32, h as u32, image::ExtendedColorType::Rgb8).expect("png");
+    println!(
+        "truth {level:.3} seen {:.3} foam {:.3} valid {} transparent {}",
+        e.liquid_level,
+        e.foam_top_level,
+        e.level_valid(),
+        e.container_transparent
+    );
+    image::save_buffer(
+        out,
+        &frame,
+        w as u32,
+        h as u32,
+        image::ExtendedColorType::Rgb8,
+    )
+    .expect("png");
 }

@@ -1,82 +1,277 @@
 //! Perception's levels against the renderer's ground truth, over a sweep of
 //! fill heights (25-80 % of the cup, the range the pour works in), for a
-//! dark drink with and without foam and a clear one.
+//! dark drink with and without foam and a clear one, as the sim's drink
+//! files have them, seen by each of the three cameras, nominal and under
+//! two perturbation seeds (pose, light level, noise). Between fill heights
+//! the camera's clock runs on, so the auto-exposure drifts away from the
+//! reference's; every other frame has the stream falling in front.
 
 use perception::{Estimator, Rgb8};
-use sim::render::{CameraConfig, ContainerLook, Renderer, Scene};
+use sim::cell::container_look;
+use sim::container::Container;
+use sim::drink::Drink;
+use sim::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
 
-const CUP_HEIGHT_M: f64 = 0.0917;
+/// Perturbation seeds of the camera tried, 0 being nominal.
+const CAMERA_SEEDS: [u64; 3] = [0, 1, 2];
+/// Frames between two fill heights (0.75 s at 60 Hz): the sweep spans 9 s,
+/// longer than the drift's slowest period.
+const FRAMES_BETWEEN: u64 = 45;
 
 fn cup() -> ContainerLook {
-    ContainerLook {
-        profile_m: vec![(0.0, 0.035), (CUP_HEIGHT_M, 0.035)],
-        wall_m: 0.002,
-        transparent: true,
-        body_rgb: [0; 3],
-    }
+    let cup = Container::load("cup").unwrap().unwrap();
+    container_look(&cup)
 }
 
-fn scene(liquid_m: f64, foam_m: f64, rgb: [u8; 3], translucency: f64, foam_rgb: [u8; 3]) -> Scene {
+fn scene(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> Scene {
     Scene {
         container_present: true,
         liquid_top_m: liquid_m,
         foam_top_m: foam_m,
-        liquid_rgb: rgb,
-        translucency,
-        foam_rgb,
-        stream: None,
+        liquid_rgb: drink.colour,
+        translucency: drink.translucency,
+        foam_rgb: drink.foam_colour,
+        stream,
         exposure_gain: 1.0,
     }
 }
 
-/// Worst absolute error in liquid and foam fraction over the sweep.
-fn sweep(rgb: [u8; 3], translucency: f64, foam_rgb: [u8; 3], foam_mm: f64) -> (f32, f32) {
-    let mut renderer = Renderer::new(&CameraConfig::default(), Some(&cup()), 3);
+/// Worst absolute errors of one sweep, fractions of the cup's height.
+#[derive(Debug, Clone, Copy, Default)]
+struct Worst {
+    liquid: f32,
+    foam: f32,
+}
+
+/// One camera, one drink, a foam layer of `foam_mm` on every level.
+fn sweep(camera: &CameraConfig, drink: &Drink, foam_mm: f64) -> Worst {
+    let look = cup();
+    let height_m = look.height_m();
+    let mut renderer = Renderer::new(camera, Some(&look), 3);
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let mut estimator = Estimator::new();
     let (w, h) = renderer.size();
     for seq in 0..6 {
-        renderer.render(&scene(0.0, 0.0, rgb, translucency, foam_rgb), &mut frame);
+        renderer.render(&scene(drink, 0.0, 0.0, None), &mut frame);
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
     }
-    let (mut worst_liquid, mut worst_foam) = (0.0f32, 0.0f32);
-    for k in 5..=16 {
-        let liquid_m = CUP_HEIGHT_M * k as f64 / 20.0;
-        let foam_m = (liquid_m + foam_mm / 1000.0).min(CUP_HEIGHT_M);
-        renderer.render(
-            &scene(liquid_m, foam_m, rgb, translucency, foam_rgb),
-            &mut frame,
-        );
+    let mut worst = Worst::default();
+    for k in 5..=16u64 {
+        renderer.skip_frames(FRAMES_BETWEEN);
+        let liquid_m = height_m * k as f64 / 20.0;
+        let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
+        // A stream from the can's lip, 15 cm up and 1 cm to the side, to
+        // the surface, on every other level.
+        let stream = (k % 2 == 1).then_some(Stream {
+            x_m: -0.01,
+            y_m: 0.0,
+            top_z_m: 0.15,
+            bottom_z_m: foam_m,
+            width_m: 0.004,
+        });
+        let scene = scene(drink, liquid_m, foam_m, stream);
+        renderer.render(&scene, &mut frame);
+        let truth = renderer.truth(&scene).unwrap();
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);
-        assert!(e.level_valid(), "no valid level at {k}: {e:?}");
-        let truth = (liquid_m / CUP_HEIGHT_M) as f32;
-        let truth_foam = (foam_m / CUP_HEIGHT_M) as f32;
-        eprintln!(
-            "truth {truth:.3} liquid {:.3} foam truth {truth_foam:.3} seen {:.3}",
-            e.liquid_level, e.foam_top_level
+        assert!(
+            e.level_valid(),
+            "camera {} {}: no valid level at {k}: {e:?}",
+            camera.name,
+            drink.name
         );
-        worst_liquid = worst_liquid.max((e.liquid_level - truth).abs());
-        worst_foam = worst_foam.max((e.foam_top_level - truth_foam).abs());
+        let liquid_error = (e.liquid_level - truth.liquid_level as f32).abs();
+        let foam_error = (e.foam_top_level - truth.foam_top_level as f32).abs();
+        if std::env::var_os("SWEEP_VERBOSE").is_some() {
+            eprintln!(
+                "camera {} {} gain {:.3}: truth {:.3}/{:.3} seen {:.3}/{:.3}",
+                camera.name,
+                drink.name,
+                renderer.last_gain(),
+                truth.liquid_level,
+                truth.foam_top_level,
+                e.liquid_level,
+                e.foam_top_level
+            );
+        }
+        worst.liquid = worst.liquid.max(liquid_error);
+        worst.foam = worst.foam.max(foam_error);
     }
-    (worst_liquid, worst_foam)
+    worst
+}
+
+/// Every camera and seed; prints the worst errors per camera, returns the
+/// worst over all.
+fn all_cameras(drink: &str, foam_mm: f64) -> Worst {
+    let drink = Drink::load(drink).unwrap();
+    let mut overall = Worst::default();
+    for &name in CameraConfig::list() {
+        let mut per_camera = Worst::default();
+        for seed in CAMERA_SEEDS {
+            let camera = CameraConfig::load(name).unwrap().perturbed(seed);
+            let worst = sweep(&camera, &drink, foam_mm);
+            eprintln!(
+                "camera {name} seed {seed} {} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
+                drink.name, worst.liquid, worst.foam
+            );
+            per_camera.liquid = per_camera.liquid.max(worst.liquid);
+            per_camera.foam = per_camera.foam.max(worst.foam);
+        }
+        eprintln!(
+            "camera {name} {} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
+            drink.name, per_camera.liquid, per_camera.foam
+        );
+        overall.liquid = overall.liquid.max(per_camera.liquid);
+        overall.foam = overall.foam.max(per_camera.foam);
+    }
+    overall
 }
 
 #[test]
 fn perception_coke_without_foam_works() {
-    let (liquid, _) = sweep([60, 25, 15], 0.05, [215, 195, 160], 0.0);
-    assert!(liquid < 0.02, "worst liquid error {liquid}");
+    let worst = all_cameras("coke", 0.0);
+    assert!(worst.liquid < 0.02, "worst liquid error {}", worst.liquid);
 }
 
 #[test]
 fn perception_coke_with_foam_works() {
-    let (liquid, foam) = sweep([60, 25, 15], 0.05, [215, 195, 160], 8.0);
-    assert!(liquid < 0.025, "worst liquid error {liquid}");
-    assert!(foam < 0.02, "worst foam error {foam}");
+    let worst = all_cameras("coke", 8.0);
+    assert!(worst.liquid < 0.025, "worst liquid error {}", worst.liquid);
+    assert!(worst.foam < 0.02, "worst foam error {}", worst.foam);
 }
 
 #[test]
 fn perception_water_works() {
-    // Water as the sim's data has it: nearly clear, seen by refraction.
-    let (liquid, _) = sweep([232, 240, 244], 0.97, [250, 250, 250], 0.0);
-    assert!(liquid < 0.025, "worst liquid error {liquid}");
+    let worst = all_cameras("water", 0.0);
+    assert!(worst.liquid < 0.025, "worst liquid error {}", worst.liquid);
+}
+
+/// Container geometry found in the reference against the projection:
+/// `cargo test -p tests --test perception_on_renders diagnose -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn perception_diagnose_container() {
+    let look = cup();
+    let r_in = look.radius_m(0.0);
+    let rim = look.height_m();
+    for &name in CameraConfig::list() {
+        for seed in CAMERA_SEEDS {
+            let camera = CameraConfig::load(name).unwrap().perturbed(seed);
+            let mut renderer = Renderer::new(&camera, Some(&look), 3);
+            let mut frame = vec![0u8; renderer.frame_bytes()];
+            let (w, h) = renderer.size();
+            let drink = Drink::load("coke").unwrap();
+            let mut estimator = Estimator::new();
+            for seq in 0..6 {
+                renderer.render(&scene(&drink, 0.0, 0.0, None), &mut frame);
+                estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
+            }
+            let p = camera.pose.position_m;
+            let n = p[0].hypot(p[1]);
+            let (hx, hy) = (-p[0] / n, -p[1] / n);
+            let row = |r: f64, z: f64| renderer.project([r * hx, r * hy, z]).unwrap().1;
+            let side = |s: f64| {
+                renderer
+                    .project([
+                        s * -hy * (r_in + 0.0015),
+                        s * hx * (r_in + 0.0015),
+                        rim / 2.0,
+                    ])
+                    .unwrap()
+                    .0
+            };
+            eprintln!(
+                "camera {name} seed {seed}: truth rim {:.1}..{:.1} bottom {:.1}..{:.1} walls {:.1} {:.1} exposure {:.3} noise {:.2}",
+                row(r_in, rim),
+                row(-r_in, rim),
+                row(r_in, 0.0),
+                row(-r_in, 0.0),
+                side(1.0),
+                side(-1.0),
+                camera.light.exposure.nominal,
+                camera.light.noise_grey.nominal,
+            );
+            match estimator.view() {
+                Some(v) => eprintln!(
+                    "    seen rim {:.1}..{:.1} bottom {:.1}..{:.1} walls {:.1} {:.1} transparent {}",
+                    v.rim_row_px - v.rim_half_minor_px,
+                    v.rim_row_px + v.rim_half_minor_px,
+                    v.bottom_row_px - v.bottom_half_minor_px,
+                    v.bottom_row_px + v.bottom_half_minor_px,
+                    v.left_px,
+                    v.right_px,
+                    v.transparent
+                ),
+                None => eprintln!(
+                    "    no container; walls {:?}",
+                    perception::find_walls(
+                        &Rgb8::new(w, h, &frame).unwrap(),
+                        &mut Default::default()
+                    )
+                ),
+            }
+        }
+    }
+}
+
+/// Level rows found against the truth, for `DIAG_CAMERA` (1), `DIAG_SEED`
+/// (0) and `DIAG_DRINK` (coke), `DIAG_FOAM_MM` (0):
+/// `cargo test -p tests --test perception_on_renders diagnose_levels -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn perception_diagnose_levels() {
+    let var = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_owned());
+    let camera = CameraConfig::load(&var("DIAG_CAMERA", "1"))
+        .unwrap()
+        .perturbed(var("DIAG_SEED", "0").parse().unwrap());
+    let drink = Drink::load(&var("DIAG_DRINK", "coke")).unwrap();
+    let foam_mm: f64 = var("DIAG_FOAM_MM", "0").parse().unwrap();
+    let look = cup();
+    let height_m = look.height_m();
+    let mut renderer = Renderer::new(&camera, Some(&look), 3);
+    let (w, h) = renderer.size();
+    let mut reference = vec![0u8; renderer.frame_bytes()];
+    let mut sum = vec![0u32; renderer.frame_bytes()];
+    for _ in 0..4 {
+        renderer.render(&scene(&drink, 0.0, 0.0, None), &mut reference);
+        for (s, &p) in sum.iter_mut().zip(&reference) {
+            *s += u32::from(p);
+        }
+    }
+    for (r, s) in reference.iter_mut().zip(&sum) {
+        *r = ((s + 2) / 4) as u8;
+    }
+    let reference = Rgb8::new(w, h, &reference).unwrap();
+    let view = perception::find_container(&reference, &mut Default::default()).unwrap();
+    let intrinsics = perception::Intrinsics::d435(w, h);
+    eprintln!("view {view:?} pitch {:?}", view.pitch_rad(&intrinsics));
+    let mut frame = vec![0u8; renderer.frame_bytes()];
+    let mut scratch = Default::default();
+    for k in 5..=16u64 {
+        renderer.skip_frames(FRAMES_BETWEEN);
+        let liquid_m = height_m * k as f64 / 20.0;
+        let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
+        let scene = scene(&drink, liquid_m, foam_m, None);
+        renderer.render(&scene, &mut frame);
+        let truth = renderer.truth(&scene).unwrap();
+        let levels = perception::measure_levels(
+            &reference,
+            &Rgb8::new(w, h, &frame).unwrap(),
+            &view,
+            &intrinsics,
+            &mut scratch,
+        );
+        eprintln!(
+            "k {k}: truth {:.3}/{:.3} back row {:.1} front {:.1} | seen {:.3}/{:.3} top edge {:.1} gain {:.3} (render {:.3}) | truth row as fraction {:.3}",
+            truth.liquid_level,
+            truth.foam_top_level,
+            truth.foam_back_px.1,
+            truth.liquid_front_px.1,
+            levels.liquid,
+            levels.foam_top,
+            levels.top_edge_px,
+            levels.gain,
+            renderer.last_gain() / renderer.exposure_at(3),
+            view.fraction_of_edge(truth.foam_back_px.1 as f32, true, &intrinsics),
+        );
+    }
 }

@@ -8,7 +8,10 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn run(scenario: &str) -> (serde_json::Value, String, bool) {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let output = pour_sim(&instance(scenario), &["--scenario", scenario, "--target", "50", "--drink", "coke"]);
+    let output = pour_sim(
+        &instance(scenario),
+        &["--scenario", scenario, "--target", "50", "--drink", "coke"],
+    );
     let stderr = String::from_utf8_lossy(&output.stderr).to_string();
     (summary(&output), stderr, output.status.success())
 }
@@ -19,7 +22,10 @@ fn scenario_no_cup_then_cup_works() {
     assert!(stderr.contains("no container in view"), "{stderr}");
     assert_eq!(s["outcome"], "done", "{s}");
     assert!(ok);
-    assert!((s["final_level_pct_scale"].as_f64().unwrap() - 50.0).abs() <= 2.0, "{s}");
+    assert!(
+        (s["final_level_pct_scale"].as_f64().unwrap() - 50.0).abs() <= 2.0,
+        "{s}"
+    );
 }
 
 #[test]
@@ -28,7 +34,10 @@ fn scenario_mug_then_glass_works() {
     assert!(stderr.contains("not transparent"), "{stderr}");
     assert_eq!(s["outcome"], "done", "{s}");
     assert!(ok);
-    assert!((s["final_level_pct_scale"].as_f64().unwrap() - 50.0).abs() <= 2.0, "{s}");
+    assert!(
+        (s["final_level_pct_scale"].as_f64().unwrap() - 50.0).abs() <= 2.0,
+        "{s}"
+    );
 }
 
 #[test]
