@@ -69,9 +69,10 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                 if p.perturb {
                     sim_args.extend(["--perturb".to_string(), seed.to_string()]);
                 }
-                if let Some(camera) = &p.camera {
-                    sim_args.extend(["--camera".to_string(), camera.clone()]);
-                }
+                sim_args.extend([
+                    "--camera".to_string(),
+                    p.camera.clone().unwrap_or_else(|| "1".into()),
+                ]);
                 let request = SimPour {
                     drink: drink.clone(),
                     container: p.container.clone(),

@@ -88,6 +88,9 @@ struct SimArgs {
     /// seed (0: nominal values).
     #[arg(long, default_value_t = 0)]
     perturb: u64,
+    /// Camera placement, after the paper's locations 1-3 (see --list).
+    #[arg(long, default_value = "1")]
+    camera: String,
     /// Scripted changes of the scene: plain, no-cup-then-cup,
     /// mug-then-glass, cup-removed.
     #[arg(long, default_value = "plain")]
@@ -133,6 +136,8 @@ fn sim(args: SimArgs) -> ExitCode {
             args.perturb.to_string(),
             "--scenario".into(),
             args.scenario,
+            "--camera".into(),
+            args.camera,
         ],
         wait_for_glass_s: args.wait_for_glass_s,
     };

@@ -57,6 +57,11 @@ const FOAM_WAIT_MAX_S: f64 = 60.0;
 pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
     let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
     let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
+    if let Some(i) = p.sim_args.iter().position(|a| a == "--camera") {
+        if let Some(name) = p.sim_args.get(i + 1) {
+            sim::camera::CameraConfig::load(name).map_err(|e| anyhow!("{e}"))?;
+        }
+    }
     if let Some(i) = p.sim_args.iter().position(|a| a == "--scenario") {
         if let Some(name) = p.sim_args.get(i + 1) {
             sim::scenario::Scenario::parse(name).map_err(|e| anyhow!("{e}"))?;
@@ -116,8 +121,19 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         sim_args.push("--realtime".into());
     }
     sim_args.extend(p.sim_args.iter().cloned());
+    // Perception is told the camera's focal length, as a RealSense
+    // reports its intrinsics; nothing else about the scene.
+    let camera_name = p
+        .sim_args
+        .iter()
+        .position(|a| a == "--camera")
+        .and_then(|i| p.sim_args.get(i + 1))
+        .map_or("1", String::as_str);
+    let camera = sim::camera::CameraConfig::load(camera_name).map_err(|e| anyhow!("{e}"))?;
+    let mut perception_args = common.clone();
+    perception_args.extend(["--focal-px".to_string(), camera.image.focal_px.to_string()]);
     cell.spawn("rt-control", &control_bin, &common)?;
-    cell.spawn("perception", &perception_bin, &common)?;
+    cell.spawn("perception", &perception_bin, &perception_args)?;
     cell.spawn("pour-sim", &sim_bin, &sim_args)?;
 
     // Barrier: rt-control listens for requests and pour-sim is publishing.

@@ -3,6 +3,10 @@
 //! gradient; where they end are the centre rows of the rim and bottom
 //! ellipses; the rim's highlight and the base's dark ring give how flat
 //! those ellipses are (the camera looks down on them).
+//!
+//! The room has vertical lines too (a tiled backsplash's grout, a stream
+//! from above): the walls are the widest pair of edge runs that start and
+//! end on the same rows, with the rim's ellipse centred on their tops.
 
 use crate::Rgb8;
 
@@ -78,7 +82,12 @@ impl ContainerView {
             ratio(self.rim_row_px, self.rim_half_minor_px, pitch)
                 - ratio(self.bottom_row_px, self.bottom_half_minor_px, pitch)
         };
-        let (mut lo, mut hi) = (-0.2f32, 1.2f32);
+        // The camera sees the rim from above: the back of the rim lies below
+        // the horizon. Pitches under that make the ratios pass through a
+        // pole, where the gap changes sign without a root.
+        let rim_back = self.rim_row_px - self.rim_half_minor_px;
+        let above_rim = -((rim_back - camera.cy_px) / camera.focal_px).atan() + 1e-3;
+        let (mut lo, mut hi) = (above_rim.max(-0.2f32), 1.2f32);
         if gap(lo).signum() == gap(hi).signum() {
             return None;
         }
@@ -133,6 +142,16 @@ impl Intrinsics {
 pub struct Scratch {
     column_edges: Vec<u32>,
     rows: Vec<bool>,
+    runs: Vec<WallRun>,
+}
+
+/// Adjacent columns of vertical edges, and the rows they span.
+#[derive(Debug, Clone, Copy)]
+struct WallRun {
+    start: usize,
+    end: usize,
+    top: f32,
+    bottom: f32,
 }
 
 /// The two walls of a container: cheap enough for every frame, and not
@@ -155,16 +174,28 @@ impl Walls {
     }
 }
 
-/// Finds the walls, or `None` when no pair of walls is seen.
+/// Finds the walls, or `None` when no pair of walls with a rim between
+/// their tops is seen.
 pub fn find_walls(frame: &Rgb8, scratch: &mut Scratch) -> Option<Walls> {
-    find_walls_in(frame, 0..frame.width, scratch)
+    search_walls(frame, 0..frame.width, true, scratch)
 }
 
 /// Finds the walls between `columns` only (where they were last seen:
-/// a frame's check then costs a fraction of a full search).
+/// a frame's check then costs a fraction of a full search). The rim is not
+/// looked for: the contents may outshine its highlight (a meniscus, foam),
+/// and lines of the room far from the container are outside `columns`.
 pub fn find_walls_in(
     frame: &Rgb8,
     columns: std::ops::Range<usize>,
+    scratch: &mut Scratch,
+) -> Option<Walls> {
+    search_walls(frame, columns, false, scratch)
+}
+
+fn search_walls(
+    frame: &Rgb8,
+    columns: std::ops::Range<usize>,
+    need_rim: bool,
     scratch: &mut Scratch,
 ) -> Option<Walls> {
     let (w, h) = (frame.width, frame.height);
@@ -192,26 +223,88 @@ pub fn find_walls_in(
             here = next;
         }
     }
-    let is_wall = |x: usize| scratch.column_edges[x] as usize * ROW_STEP >= WALL_MIN_ROWS as usize;
-    let first = (0..w).find(|&x| is_wall(x))?;
-    let last = (0..w).rev().find(|&x| is_wall(x))?;
-    if last < first + MIN_WIDTH_PX {
-        return None;
+    let edges = std::mem::take(&mut scratch.column_edges);
+    let is_wall = |x: usize| edges[x] as usize * ROW_STEP >= WALL_MIN_ROWS as usize;
+    // Every run of edge columns is a candidate: the container's two walls,
+    // but also the stream inside it, or a tiled wall's grout lines behind.
+    let mut runs = std::mem::take(&mut scratch.runs);
+    runs.clear();
+    let mut x = x_from;
+    while x < x_to {
+        if !is_wall(x) {
+            x += 1;
+            continue;
+        }
+        let start = x;
+        while x < x_to && is_wall(x) {
+            x += 1;
+        }
+        // A line that leaves the image at the top or the bottom is part of
+        // the room (or a stream from above), not a container standing in
+        // full view.
+        if let Some((top, bottom)) = wall_extent(frame, start..x, scratch) {
+            if top >= 2.0 && bottom <= h as f32 - 2.0 {
+                runs.push(WallRun {
+                    start,
+                    end: x,
+                    top,
+                    bottom,
+                });
+            }
+        }
     }
-    let left_run_end = (first..w).find(|&x| !is_wall(x)).unwrap_or(w);
-    let right_run_start = (0..=last).rev().find(|&x| !is_wall(x)).map_or(0, |x| x + 1);
-    if right_run_start < left_run_end {
-        return None;
+    // The widest pair that starts and ends on the same rows (both walls run
+    // from the rim down to the base) with a rim between their tops: two
+    // grout lines of a backsplash start and end together too, but no rim
+    // ellipse is centred on their tops.
+    let mut best: Option<Walls> = None;
+    for (i, a) in runs.iter().enumerate() {
+        for b in &runs[i + 1..] {
+            if b.end < a.start + MIN_WIDTH_PX {
+                continue;
+            }
+            let length = (a.bottom - a.top).max(b.bottom - b.top);
+            let tolerance = 4.0 + 0.06 * length;
+            if (a.top - b.top).abs() > tolerance || (a.bottom - b.bottom).abs() > tolerance {
+                continue;
+            }
+            let walls = Walls {
+                left_px: a.start as f32,
+                right_px: b.end as f32,
+                top_px: 0.5 * (a.top + b.top),
+                bottom_px: 0.5 * (a.bottom + b.bottom),
+            };
+            let wider =
+                best.is_none_or(|w| walls.right_px - walls.left_px > w.right_px - w.left_px);
+            if wider
+                && walls.bottom_px > walls.top_px + MIN_WIDTH_PX as f32 * 0.5
+                && (!need_rim || rim_between(frame, &walls).is_some())
+            {
+                best = Some(walls);
+            }
+        }
     }
-    let (top_l, bottom_l) = wall_extent(frame, first..left_run_end, scratch)?;
-    let (top_r, bottom_r) = wall_extent(frame, right_run_start..last + 1, scratch)?;
-    let walls = Walls {
-        left_px: first as f32,
-        right_px: last as f32 + 1.0,
-        top_px: 0.5 * (top_l + top_r),
-        bottom_px: 0.5 * (bottom_l + bottom_r),
-    };
-    (walls.bottom_px > walls.top_px + MIN_WIDTH_PX as f32 * 0.5).then_some(walls)
+    scratch.runs = runs;
+    scratch.column_edges = edges;
+    best
+}
+
+/// The rim's back and front crossings of the centre column between
+/// `walls`, when an ellipse of highlight is centred on the walls' tops
+/// (where the silhouette ends, at the rim's widest).
+fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
+    let centre = 0.5 * (walls.left_px + walls.right_px);
+    let half_width = 0.5 * (walls.right_px - walls.left_px);
+    let top = walls.top_px;
+    let (back, front) = ellipse_crossings(
+        frame,
+        centre,
+        top - 0.5 * half_width,
+        top + 0.6 * half_width,
+        true,
+    )?;
+    let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
+    ((middle - top).abs() <= half_minor + 4.0).then_some((back, front))
 }
 
 /// Finds the container and its ellipses, or `None`. Needs the rim's
@@ -219,19 +312,13 @@ pub fn find_walls_in(
 /// container (the reference).
 pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerView> {
     let walls = find_walls(frame, scratch)?;
-    let (top, bottom) = (walls.top_px, walls.bottom_px);
+    let bottom = walls.bottom_px;
     let (left, right) = (walls.left_px, walls.right_px);
     let centre = 0.5 * (left + right);
     let half_width = 0.5 * (right - left);
     // The rim's highlight and the base's dark ring cross the centre column
     // twice each: at the back and at the front of their ellipses.
-    let (rim_back, rim_front) = ellipse_crossings(
-        frame,
-        centre,
-        top - 0.5 * half_width,
-        top + 0.6 * half_width,
-        true,
-    )?;
+    let (rim_back, rim_front) = rim_between(frame, &walls)?;
     let (bottom_back, bottom_front) = ellipse_crossings(
         frame,
         centre,
@@ -318,13 +405,12 @@ fn ellipse_crossings(
     let profile = |y: usize| -> f32 {
         (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
     };
+    // A line stands out from both sides; a step (the table's edge against
+    // the wall behind) only from one.
     let ridge = |y: usize| -> f32 {
-        let r = profile(y) - 0.5 * (profile(y - 3) + profile(y + 3));
-        if bright {
-            r
-        } else {
-            -r
-        }
+        let sign = if bright { 1.0 } else { -1.0 };
+        let (above, here, below) = (profile(y - 3), profile(y), profile(y + 3));
+        (sign * (here - above)).min(sign * (here - below))
     };
     let y0 = (from.max(4.0)) as usize;
     let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(5));

@@ -7,17 +7,25 @@
 //! wall only, so the foam/liquid boundary is the *front* of the liquid
 //! surface. `ContainerView::fraction_of_edge` turns either into a fraction
 //! of the container's height.
+//!
+//! The camera's auto-exposure drifts by a few percent between the reference
+//! and a later frame, and the room's light with it: every frame is compared
+//! with the reference scaled by the gain measured on the background beside
+//! the container ([`exposure_ratio`]), where nothing is ever poured.
 
 use crate::container::Intrinsics;
 use crate::{ContainerView, Rgb8};
 
-/// A row changed when the 70th percentile over the centre band of the
-/// summed absolute RGB difference exceeds this (sensor noise of 2 grey
-/// levels gives about 7-10), or the frame's noise floor plus `NOISE_MARGIN`.
+/// Scale of a clear change: the 70th percentile over the centre band of
+/// the summed absolute RGB difference (sensor noise of 2 grey levels gives
+/// about 7-10).
 const CHANGED_SUM: f32 = 16.0;
-const NOISE_MARGIN: f32 = 8.0;
-/// Unchanged rows in a row that end the changed region.
-const GAP_ROWS: usize = 12;
+/// A row changed when that percentile exceeds this, or the frame's noise
+/// floor plus `NOISE_MARGIN`: water on a plain table changes a row by
+/// little more than the noise (its surface reflects a wall of much the same
+/// colour), and four changed rows of six are needed to start the contents.
+const CHANGED_MIN: f32 = 10.0;
+const NOISE_MARGIN: f32 = 3.0;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -30,11 +38,17 @@ pub struct Levels {
     pub foam_seen: bool,
     /// 0..1, from the contrast at the edge that set the level.
     pub confidence: f32,
+    /// Row of the topmost surface's back edge on the centre column, px
+    /// (0 when nothing was found).
+    pub top_edge_px: f32,
+    /// Exposure of the frame over the reference's.
+    pub gain: f32,
 }
 
 /// Per-row statistics, reused from frame to frame.
 #[derive(Debug, Default)]
 pub struct Scratch {
+    gain: Vec<f32>,
     band: Vec<f32>,
     band_ratio: Vec<f32>,
     band_chroma: Vec<f32>,
@@ -94,25 +108,33 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     // the first faint rows of a clear drink).
     let low = floor + 2.0 * TAIL_ABOVE_FLOOR;
     let high = floor + 0.6 * (plateau - floor);
+    // Rows relative to `start`, so that f32 sums keep their precision.
     let (mut n, mut sy, mut sd, mut syy, mut syd) = (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    let (mut first_fit, mut last_fit) = (f32::MAX, 0.0f32);
     let mut y = start;
     while y <= y_bottom && n < 24.0 && change[y] <= high {
         if change[y] >= low {
-            let (yf, d) = (y as f32 + 0.5, change[y]);
+            let (yf, d) = ((y - start) as f32 + 0.5, change[y]);
             n += 1.0;
             sy += yf;
             sd += d;
             syy += yf * yf;
             syd += yf * d;
+            first_fit = first_fit.min(yf);
+            last_fit = last_fit.max(yf);
         }
         y += 1;
     }
     let denom = n * syy - sy * sy;
     if n >= 4.0 && denom.abs() > 1e-3 {
         let slope = (n * syd - sy * sd) / denom;
-        if slope > 0.0 {
+        // A ramp climbs; a flat stretch after a step (a dark drink's
+        // surface sheen, then its slow darkening) says nothing about
+        // where the edge is.
+        let climbs = slope * (last_fit - first_fit + 1.0) >= 0.5 * (high - low);
+        if slope > 0.0 && climbs {
             let intercept = (sd - slope * sy) / n;
-            let edge = -intercept / slope;
+            let edge = start as f32 - intercept / slope;
             return (
                 edge.clamp(start as f32 - 24.0, start as f32 + 1.0),
                 confidence,
@@ -125,6 +147,53 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     let first = change[start];
     let f = ((first - floor) / (plateau - floor).max(1.0)).clamp(0.0, 1.0);
     (start as f32 + 1.0 - f, confidence, ramp_rows)
+}
+
+/// The front edge of the liquid under a block of foam rows, continuous
+/// row, from the rows' brightness over the reference's (`ratio`): foam
+/// brightens, liquid darkens or tints, and a mix of the two lies between.
+/// Toward the edge the rays cross less and less foam before the liquid, so
+/// the foam thins out over a few rows; the edge is where the picture has
+/// nearly reached the liquid's own brightness, not where the foam starts
+/// to fade.
+fn liquid_front_edge(ratio: &[f32], foam_start: usize, foam_end: usize, y_bottom: usize) -> f32 {
+    const LIQUID_ROWS: std::ops::Range<usize> = 4..16;
+    const REACHED: f32 = 0.9;
+    let middle = |rows: std::ops::Range<usize>| {
+        let mut values = [0.0f32; 16];
+        let n = rows.len().min(16);
+        for (v, &c) in values.iter_mut().zip(&ratio[rows]) {
+            *v = c;
+        }
+        median(&mut values[..n])
+    };
+    let below =
+        (foam_end + LIQUID_ROWS.start).min(y_bottom)..(foam_end + LIQUID_ROWS.end).min(y_bottom);
+    if below.len() < 4 {
+        return foam_end as f32;
+    }
+    let search_end = below.end;
+    let foam = middle(foam_start.max(foam_end.saturating_sub(16))..foam_end);
+    let liquid = middle(below);
+    // Only a clear step from foam to liquid has a shape to follow (a clear
+    // drink's bright surface seen as foam does not).
+    if (liquid - foam).abs() < 0.5 {
+        return foam_end as f32;
+    }
+    let level = foam + REACHED * (liquid - foam);
+    let reached = |y: usize| (ratio[y] - level) * (liquid - foam).signum() >= 0.0;
+    let from = foam_end.saturating_sub(2).max(foam_start + 1);
+    let Some(y) = (from..search_end).find(|&y| reached(y)) else {
+        return foam_end as f32;
+    };
+    // Between the centres of rows y - 1 and y.
+    let (a, b) = (ratio[y - 1], ratio[y]);
+    let f = if (b - a).abs() > 1e-4 {
+        ((level - a) / (b - a)).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    y as f32 - 0.5 + f
 }
 
 fn percentile(values: &mut [f32], q: f32) -> f32 {
@@ -151,6 +220,44 @@ fn chroma(rgb: [f32; 3]) -> f32 {
     (max - min) / ((rgb[0] + rgb[1] + rgb[2]) / 3.0).max(1.0)
 }
 
+/// How much brighter `frame` is than `reference` overall (the camera's
+/// auto-exposure and the room's light drift): the median ratio of grey
+/// levels over the background beside the container, where nothing is
+/// poured. 1 when too little of it is seen.
+pub fn exposure_ratio(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    view: &ContainerView,
+    scratch: &mut Scratch,
+) -> f32 {
+    let h = frame.height;
+    let y0 = (view.rim_row_px - view.rim_half_minor_px).max(0.0) as usize;
+    let y1 = ((view.bottom_row_px + view.bottom_half_minor_px) as usize).min(h);
+    // Clear of the glass's refraction and of the stream, which falls inside.
+    let left = view.left_px as usize;
+    let right = view.right_px as usize;
+    let columns = [
+        left.saturating_sub(24)..left.saturating_sub(6),
+        (right + 6).min(frame.width)..(right + 24).min(frame.width),
+    ];
+    scratch.gain.clear();
+    for y in (y0..y1).step_by(2) {
+        for xs in &columns {
+            for x in xs.clone().step_by(2) {
+                let r = reference.grey(x, y);
+                if (16.0..240.0).contains(&r) {
+                    scratch.gain.push(frame.grey(x, y) / r);
+                }
+            }
+        }
+    }
+    if scratch.gain.len() < 32 {
+        return 1.0;
+    }
+    let gain = median(&mut scratch.gain);
+    gain.clamp(0.5, 2.0)
+}
+
 /// Measures the levels in `frame` against the empty `reference`.
 pub fn measure_levels(
     reference: &Rgb8,
@@ -160,6 +267,9 @@ pub fn measure_levels(
     scratch: &mut Scratch,
 ) -> Levels {
     let h = frame.height;
+    // Compare with the reference as the frame's exposure would show it.
+    let gain = exposure_ratio(reference, frame, view, scratch);
+    let seen = |x: usize, y: usize| reference.rgb(x, y).map(|c| (c * gain).min(255.0));
     let y_top = (view.rim_row_px - view.rim_half_minor_px - 3.0).max(1.0) as usize;
     let y_bottom = ((view.bottom_row_px + view.bottom_half_minor_px + 2.0) as usize).min(h - 1);
     if y_bottom <= y_top + 4 {
@@ -185,7 +295,7 @@ pub fn measure_levels(
         scratch.band_chroma.clear();
         for x in x0..x1 {
             let f = frame.rgb(x, y);
-            let r = reference.rgb(x, y);
+            let r = seen(x, y);
             scratch
                 .band
                 .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
@@ -216,8 +326,8 @@ pub fn measure_levels(
         scratch.ratio.push(ratio);
         scratch.foam.push(foam);
     }
-    // Walk up from the bottom front edge to the top of the changed region.
-    // The noise floor from rows above the rim, where nothing is poured.
+    // The threshold for a changed row, from the noise floor in rows above
+    // the rim, where nothing is poured.
     let above_rim = (view.rim_row_px - view.rim_half_minor_px - 4.0).max(0.0) as usize;
     let floor_rows = above_rim.saturating_sub(20)..above_rim;
     scratch.band.clear();
@@ -225,7 +335,7 @@ pub fn measure_levels(
         scratch.band_ratio.clear();
         for x in x0..x1 {
             let f = frame.rgb(x, y);
-            let r = reference.rgb(x, y);
+            let r = seen(x, y);
             scratch
                 .band_ratio
                 .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
@@ -237,34 +347,33 @@ pub fn measure_levels(
     } else {
         median(&mut scratch.band)
     };
-    let threshold = CHANGED_SUM.max(noise_floor + NOISE_MARGIN);
+    let threshold = CHANGED_MIN.max(noise_floor + NOISE_MARGIN);
     let changed = |y: usize| scratch.change[y] > threshold;
     let start =
         ((view.bottom_row_px + view.bottom_half_minor_px - 2.0) as usize).clamp(y_top, y_bottom);
-    // The lowest two changed rows in a row start the region; from there
-    // up, a run of unchanged rows ends it (shorter gaps are a stretch of
-    // background that refraction happens not to shift, or the stream).
-    let mut y = start;
-    while y > y_top && !(changed(y) && changed(y - 1)) {
-        y -= 1;
-    }
-    let mut top = (y > y_top).then_some(y);
-    let mut gap = 0;
-    while top.is_some() && y > y_top {
-        y -= 1;
-        if changed(y) {
-            top = Some(y);
-            gap = 0;
-        } else {
-            gap += 1;
-            if gap > GAP_ROWS {
-                break;
-            }
-        }
-    }
+    // Nothing above the contents changes (the stream is too narrow to move
+    // the band's percentile): the top of the contents is the topmost block
+    // of changed rows. Below it, a clear drink may leave stretches that look
+    // like the reference (a plain background seen through the liquid lens
+    // looks much the same), so the block is not searched from the bottom up.
+    // Rows on the near half of the rim's highlight show the highlight, in
+    // front of whatever is behind: they are skipped, neither starting nor
+    // breaking a block. A block starts with two changed rows.
+    const BLOCK_ROWS: usize = 6;
+    const BLOCK_CHANGED: usize = 4;
+    let rim_front = view.rim_row_px + view.rim_half_minor_px;
+    let on_rim = |y: usize| (y as f32 + 0.5 - rim_front).abs() <= 1.5;
+    let top = (y_top..start.saturating_sub(1)).find(|&y| {
+        let block = || (y..=y_bottom).filter(|&r| !on_rim(r)).take(BLOCK_ROWS);
+        changed(y)
+            && !on_rim(y)
+            && block().nth(1).is_some_and(changed)
+            && block().filter(|&r| changed(r)).count() >= BLOCK_CHANGED
+    });
     let Some(top) = top else {
         return Levels {
             confidence: 0.8,
+            gain,
             ..Levels::default()
         };
     };
@@ -306,6 +415,8 @@ pub fn measure_levels(
             foam_top: liquid,
             foam_seen: true,
             confidence: confidence * 0.7,
+            top_edge_px: top_edge,
+            gain,
         };
     }
     if foam_rows >= 2 && thin_foam {
@@ -314,16 +425,21 @@ pub fn measure_levels(
             foam_top: top_fraction,
             foam_seen: true,
             confidence,
+            top_edge_px: top_edge,
+            gain,
         }
     } else if foam_rows >= 2 && foam_end < y_bottom {
+        let edge = liquid_front_edge(&scratch.ratio, foam_start, foam_end, y_bottom);
         let liquid = view
-            .fraction_of_edge(foam_end as f32, false, camera)
+            .fraction_of_edge(edge, false, camera)
             .clamp(0.0, top_fraction);
         Levels {
             liquid,
             foam_top: top_fraction,
             foam_seen: true,
             confidence,
+            top_edge_px: top_edge,
+            gain,
         }
     } else if foam_rows >= 2 {
         // Foam all the way down: the liquid is hidden.
@@ -332,6 +448,8 @@ pub fn measure_levels(
             foam_top: top_fraction,
             foam_seen: true,
             confidence: confidence * 0.5,
+            top_edge_px: top_edge,
+            gain,
         }
     } else {
         Levels {
@@ -339,6 +457,8 @@ pub fn measure_levels(
             foam_top: top_fraction,
             foam_seen: false,
             confidence,
+            top_edge_px: top_edge,
+            gain,
         }
     }
 }

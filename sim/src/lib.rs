@@ -4,6 +4,7 @@
 //! depends on `rt-control`, `perception` or `launch`.
 
 pub mod arm;
+pub mod camera;
 pub mod can;
 pub mod cell;
 pub mod container;

@@ -58,7 +58,11 @@ impl Scenario {
             .map(|(s, _, _)| *s)
             .ok_or_else(|| UnknownScenario {
                 name: name.to_string(),
-                known: SCENARIOS.iter().map(|(_, n, _)| *n).collect::<Vec<_>>().join(", "),
+                known: SCENARIOS
+                    .iter()
+                    .map(|(_, n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", "),
             })
     }
 

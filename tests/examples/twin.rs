@@ -1,4 +1,4 @@
-//! `cargo run -p tests --example twin -- DRINK CONTAINER TARGET [SEED] [PERTURB]`:
+//! `cargo run -p tests --example twin -- DRINK CONTAINER TARGET [SEED] [PERTURB] [CAMERA]`:
 //! one pour in-process, with its trace every 100 ms.
 
 fn main() {
@@ -8,9 +8,12 @@ fn main() {
     let target: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(0.6);
     let seed: u64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
     let perturb: u64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let camera = sim::camera::CameraConfig::load(args.get(6).map_or("1", String::as_str))
+        .expect("camera 1, 2 or 3");
     let run = tests::twin::run(
         drink,
         container,
+        &camera,
         target,
         seed,
         perturb,

@@ -39,9 +39,11 @@ pub struct TwinRun {
 }
 
 /// Runs one pour in-process.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     drink: &str,
     container: &str,
+    camera: &CameraConfig,
     target: f64,
     seed: u64,
     perturb: u64,
@@ -53,10 +55,15 @@ pub fn run(
     wc.perturbation = Perturbation::draw(perturb);
     let mut world = World::new(wc).expect("world");
     let look = container.as_ref().map(container_look);
-    let mut renderer = Renderer::new(&CameraConfig::default(), look.as_ref(), seed);
+    let camera = camera.perturbed(perturb);
+    let mut renderer = Renderer::new(&camera, look.as_ref(), seed);
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let (w, h) = renderer.size();
-    let mut estimator = Estimator::new();
+    let mut estimator = Estimator::new().with_intrinsics(perception::Intrinsics {
+        focal_px: camera.image.focal_px as f32,
+        cx_px: w as f32 / 2.0,
+        cy_px: h as f32 / 2.0,
+    });
     let mut controller = Controller::new(config).expect("config");
     let mut outputs = Outputs::default();
     let mut arm = Arm::new();

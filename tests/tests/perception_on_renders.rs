@@ -13,7 +13,7 @@ use sim::drink::Drink;
 use sim::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
-const CAMERA_SEEDS: [u64; 3] = [0, 1, 2];
+const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
 /// Frames between two fill heights (0.75 s at 60 Hz): the sweep spans 9 s,
 /// longer than the drift's slowest period.
 const FRAMES_BETWEEN: u64 = 45;
@@ -231,10 +231,13 @@ fn perception_diagnose_levels() {
     let (w, h) = renderer.size();
     let mut reference = vec![0u8; renderer.frame_bytes()];
     let mut sum = vec![0u32; renderer.frame_bytes()];
-    for _ in 0..4 {
+    // As the estimator does it: the first four of six empty frames.
+    for seq in 0..6 {
         renderer.render(&scene(&drink, 0.0, 0.0, None), &mut reference);
-        for (s, &p) in sum.iter_mut().zip(&reference) {
-            *s += u32::from(p);
+        if seq < 4 {
+            for (s, &p) in sum.iter_mut().zip(&reference) {
+                *s += u32::from(p);
+            }
         }
     }
     for (r, s) in reference.iter_mut().zip(&sum) {
@@ -250,7 +253,14 @@ fn perception_diagnose_levels() {
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let scene = scene(&drink, liquid_m, foam_m, None);
+        let stream = (k % 2 == 1).then_some(Stream {
+            x_m: -0.01,
+            y_m: 0.0,
+            top_z_m: 0.15,
+            bottom_z_m: foam_m,
+            width_m: 0.004,
+        });
+        let scene = scene(&drink, liquid_m, foam_m, stream);
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let levels = perception::measure_levels(

@@ -35,6 +35,9 @@ struct Args {
     /// From exposure to the frame reaching perception, ms.
     #[arg(long, default_value_t = 25)]
     camera_latency_ms: u64,
+    /// Camera placement (the paper's locations 1-3; see --list).
+    #[arg(long, default_value = "1")]
+    camera: String,
     /// Scripted changes of the scene (see --list).
     #[arg(long, default_value = "plain")]
     scenario: String,
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
     if args.list {
         println!("drinks:     {}", Drink::list().join(", "));
         println!("containers: {}", Container::list().join(", "));
+        println!("cameras:    {}", CameraConfig::list().join(", "));
         for (_, name, what) in sim::scenario::SCENARIOS {
             println!("scenario    {name}: {what}");
         }
@@ -67,7 +71,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         instance: args.instance,
         drink: Drink::load(&args.drink)?,
         container: Container::load(&args.container)?,
-        camera: CameraConfig::default(),
+        camera: CameraConfig::load(&args.camera)?.perturbed(args.perturb),
         perturbation: Perturbation::draw(args.perturb),
         seed: args.seed,
         clock: if args.realtime {
