@@ -153,6 +153,15 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             bail!("interrupted during start-up");
         }
     }
+    let phase = |what: &str| {
+        if std::env::var_os("POUR_TRACE").is_some() {
+            eprintln!(
+                "pour: {:7.3} s wall: {what}",
+                started.elapsed().as_secs_f64()
+            );
+        }
+    };
+    phase("cell connected");
     let mut request_id = 1;
     let name = |s: &str| FixedName::new(s).ok_or_else(|| anyhow!("name '{s}' is too long"));
     let request = PourRequest::pour(
@@ -289,7 +298,15 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     if p.progress && interactive {
         eprintln!();
     }
-    cell.stop(Duration::from_secs(3));
+    phase("pour over, stopping the cell");
+    let killed = cell.stop(Duration::from_secs(3));
+    if !killed.is_empty() {
+        eprintln!(
+            "pour: had to kill {} (no exit 3 s after SIGTERM)",
+            killed.join(", ")
+        );
+    }
+    phase("cell stopped");
     let status = watch
         .status
         .ok_or_else(|| anyhow!("rt-control never reported"))?;

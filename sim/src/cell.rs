@@ -180,9 +180,12 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let mut last_command_q = arm.joint_positions_rad();
     let mut warned_estimate = false;
     let mut reported_fault = false;
+    let mut stop_requested = false;
     let mut tick = 0u64;
     loop {
-        if tick.is_multiple_of(100) && node.wait(Duration::ZERO).is_err() {
+        // `node.wait` consumes the termination request it reports: look at it
+        // in one place and remember it.
+        if stop_requested || (tick.is_multiple_of(100) && node.wait(Duration::ZERO).is_err()) {
             return Ok(());
         }
         let time_ns = tick * NS_PER_MS;
@@ -275,7 +278,10 @@ pub fn run(config: &CellConfig) -> Result<()> {
                     Instant::now() + LOCKSTEP_ESTIMATE_WAIT,
                 )?
                 && !warned_estimate
-                && node.wait(Duration::ZERO).is_ok()
+                && !{
+                    stop_requested = node.wait(Duration::ZERO).is_err();
+                    stop_requested
+                }
             {
                 eprintln!(
                     "pour-sim: perception did not answer frame {} in time; going on without it",
