@@ -175,6 +175,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     // with NoContainer / OpaqueContainer; the operator is asked to fix it
     // and the request goes again once perception sees a glass.
     let mut waiting_for_glass: Option<(Outcome, u64)> = None;
+    let mut died: Option<(&'static str, String)> = None;
     let mut gave_up_on_glass = false;
 
     let mut watch = Watch::default();
@@ -222,10 +223,18 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 watch.estimate_seen(*e);
             }
         }
-        if let Some((name, st)) = cell.exited() {
-            let others = cell.stop(Duration::from_secs(3));
-            let _ = others;
-            bail!("{name} died ({}); stopped the others", describe(st));
+        if died.is_none() {
+            if let Some((name, st)) = cell.exited() {
+                died = Some((name, describe(st)));
+                if name == "perception" && aborting.is_none() {
+                    // The controller and the robot still run: bring the can
+                    // upright before stopping them.
+                    requests.send_copy(PourRequest::abort(request_id))?;
+                    aborting = Some(Instant::now());
+                } else {
+                    break;
+                }
+            }
         }
         let progress_due = if interactive {
             last_progress.elapsed() > Duration::from_millis(200)
@@ -307,6 +316,15 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         );
     }
     phase("cell stopped");
+    if let Some((name, status)) = died {
+        let upright = watch
+            .scale
+            .is_some_and(|r| f64::from(r.truth_tilt_rad).abs().to_degrees() < 1.0);
+        bail!(
+            "{name} died ({status}); stopped the others{}",
+            if upright { ", the can upright" } else { "" }
+        );
+    }
     let status = watch
         .status
         .ok_or_else(|| anyhow!("rt-control never reported"))?;

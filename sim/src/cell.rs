@@ -178,7 +178,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let start = Instant::now();
     let mut next_frame = 0u64;
     let mut last_command_q = arm.joint_positions_rad();
-    let mut warned_estimate = false;
+    let mut perception_answering = true;
     let mut reported_fault = false;
     let mut stop_requested = false;
     let mut tick = 0u64;
@@ -217,7 +217,12 @@ pub fn run(config: &CellConfig) -> Result<()> {
                 last_command_q = command.q_rad;
                 arm.command(command.q_rad[POUR_JOINT]);
             }
-            None => arm.hold(),
+            None => {
+                arm.hold();
+                // A wait cut short may have been a SIGTERM: do not tick on
+                // for a hundred lost commands before looking.
+                stop_requested = node.wait(Duration::ZERO).is_err();
+            }
         }
         if arm.fault_bits() != 0 && !reported_fault {
             eprintln!(
@@ -270,24 +275,27 @@ pub fn run(config: &CellConfig) -> Result<()> {
             };
             publish_frame(&frames_out, &frame, width, height)?;
             wake_perception.notify().context("waking perception")?;
-            if config.clock == Clock::Lockstep
-                && !wait_estimate(
-                    &estimates,
-                    &wake_me,
-                    frame.seq,
-                    Instant::now() + LOCKSTEP_ESTIMATE_WAIT,
-                )?
-                && !warned_estimate
-                && !{
+            if config.clock == Clock::Lockstep {
+                // A perception that missed one frame's deadline is not waited
+                // for again until it answers: the pour (and its safe stop)
+                // goes on in sim time instead of crawling.
+                let wait = if perception_answering {
+                    LOCKSTEP_ESTIMATE_WAIT
+                } else {
+                    Duration::ZERO
+                };
+                let answered =
+                    wait_estimate(&estimates, &wake_me, frame.seq, Instant::now() + wait)?;
+                if !answered && perception_answering {
                     stop_requested = node.wait(Duration::ZERO).is_err();
-                    stop_requested
+                    if !stop_requested {
+                        eprintln!(
+                            "pour-sim: perception did not answer frame {} in time; going on without it",
+                            frame.seq
+                        );
+                    }
                 }
-            {
-                eprintln!(
-                    "pour-sim: perception did not answer frame {} in time; going on without it",
-                    frame.seq
-                );
-                warned_estimate = true;
+                perception_answering = answered;
             }
             free.push(frame.pixels);
         }

@@ -113,3 +113,48 @@ fn services_left_by_sigkill_recover_works() {
     let s = summary(&output);
     assert_eq!(s["outcome"], "done", "{s}");
 }
+
+#[test]
+fn perception_killed_mid_pour_fails_safely() {
+    let name = instance("perception-dies");
+    let first = Command::new(bin("pour"))
+        .args([
+            "sim",
+            "--drink",
+            "coke",
+            "--target",
+            "80",
+            "--json",
+            "--instance",
+            &name,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("pour");
+    let started = Instant::now();
+    let mut children = Vec::new();
+    while started.elapsed() < Duration::from_secs(20) && children.len() < 3 {
+        std::thread::sleep(Duration::from_millis(50));
+        children = children_of(first.id());
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    let perception = children.iter().copied().find(|pid| {
+        // The program, not its arguments (the instance name says perception too).
+        std::fs::read_to_string(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {
+            c.split('\0')
+                .next()
+                .is_some_and(|exe| exe.ends_with("/perception"))
+        })
+    });
+    let perception = perception.expect("perception is running");
+    // SAFETY: kill(2) with a pid we just read; no memory effects.
+    unsafe {
+        libc::kill(perception as libc::pid_t, libc::SIGKILL);
+    }
+    let output = first.wait_with_output().expect("pour ends");
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(err.contains("perception died (signal 9)"), "{err}");
+    assert!(err.contains("the can upright"), "{err}");
+}
