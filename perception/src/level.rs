@@ -26,6 +26,12 @@ const CHANGED_SUM: f32 = 16.0;
 /// colour), and four changed rows of six are needed to start the contents.
 const CHANGED_MIN: f32 = 10.0;
 const NOISE_MARGIN: f32 = 3.0;
+/// Foam is white or cream (a chroma of at most about 0.45); a tinted drink
+/// seen through the wall (beer, MTN DEW) is far more saturated (0.8-1.1).
+const FOAM_CHROMA_MAX: f32 = 0.7;
+/// A row of a block of foam has at least this fraction of the grey level
+/// of the block's first rows.
+const FOAM_SAME_GREY: f32 = 0.8;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -55,6 +61,7 @@ pub struct Scratch {
     change: Vec<f32>,
     ratio: Vec<f32>,
     foam: Vec<bool>,
+    grey: Vec<f32>,
 }
 
 impl Scratch {
@@ -283,11 +290,13 @@ pub fn measure_levels(
     scratch.change.clear();
     scratch.ratio.clear();
     scratch.foam.clear();
+    scratch.grey.clear();
     for y in 0..h {
         if y < y_top || y > y_bottom {
             scratch.change.push(0.0);
             scratch.ratio.push(1.0);
             scratch.foam.push(false);
+            scratch.grey.push(0.0);
             continue;
         }
         scratch.band.clear();
@@ -316,15 +325,27 @@ pub fn measure_levels(
         // Medians: the stream in front of the foam must not outvote it.
         let ratio = median(&mut scratch.band_ratio);
         let chroma_gain = median(&mut scratch.band_chroma);
+        scratch.band_ratio.clear();
+        scratch
+            .band_ratio
+            .extend((x0..x1).map(|x| chroma(frame.rgb(x, y))));
+        let frame_chroma = median(&mut scratch.band_ratio);
+        scratch.band_ratio.clear();
+        scratch
+            .band_ratio
+            .extend((x0..x1).map(|x| frame.grey(x, y)));
+        let grey = median(&mut scratch.band_ratio);
         // Foam is opaque and bright: brighter than what was behind it, or
         // as bright but with its own (cream) colour. Liquid darkens or tints.
         // A clear drink brightens a dark table by its tint (about 1.1), so
         // only a larger gain counts as foam.
-        let foam =
-            change > 2.0 * CHANGED_SUM && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
+        let foam = change > 2.0 * CHANGED_SUM
+            && frame_chroma < FOAM_CHROMA_MAX
+            && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
         scratch.change.push(change);
         scratch.ratio.push(ratio);
         scratch.foam.push(foam);
+        scratch.grey.push(grey);
     }
     // The threshold for a changed row, from the noise floor in rows above
     // the rim, where nothing is poured.
@@ -379,17 +400,34 @@ pub fn measure_levels(
     };
     let (top_edge, confidence, ramp_rows) = back_edge(&scratch.change, top, y_top, y_bottom);
     // Foam: a block of foam rows from the top down.
-    // The first row or two may be the ramp at the foam's edge.
-    let foam_start = (top..(top + 3).min(y_bottom))
+    // The first rows may be the ramp at the foam's edge; rows on the
+    // rim's highlight (foam near the rim) are not counted among them.
+    let foam_start = (top..y_bottom)
+        .filter(|&y| !on_rim(y))
+        .take(5)
         .find(|&y| scratch.foam[y])
         .unwrap_or(top);
     // Thin lines in the reference (the rim's highlight) break the foam's
     // rows for a row or two: bridge short gaps.
     const FOAM_GAP_ROWS: usize = 3;
+    // Foam is opaque and of one colour: whatever is behind it, its rows are
+    // about as bright as one another. A row far darker than the foam's
+    // first rows is a tinted drink below it, seen against a plain
+    // background (which can look as foam by its colour alone).
+    let foam_grey = {
+        let rows: Vec<f32> = (foam_start..(foam_start + 12).min(y_bottom))
+            .filter(|&y| scratch.foam[y])
+            .take(8)
+            .map(|y| scratch.grey[y])
+            .collect();
+        let mut rows = rows;
+        median(&mut rows)
+    };
+    let same_foam = |y: usize| scratch.foam[y] && scratch.grey[y] >= FOAM_SAME_GREY * foam_grey;
     let mut foam_end = foam_start;
     let mut y = foam_start;
     while y <= y_bottom && y <= foam_end + FOAM_GAP_ROWS {
-        if scratch.foam[y] {
+        if same_foam(y) {
             foam_end = y + 1;
         }
         y += 1;

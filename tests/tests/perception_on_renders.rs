@@ -139,6 +139,28 @@ fn perception_coke_with_foam_works() {
     assert!(worst.foam < 0.02, "worst foam error {}", worst.foam);
 }
 
+/// Beer and MTN DEW: tinted, translucent drinks that brighten the table
+/// with their own colour, which is not foam.
+#[test]
+fn perception_tinted_drinks_work() {
+    for drink in ["beer", "mtn-dew"] {
+        let worst = all_cameras(drink, 0.0);
+        assert!(
+            worst.liquid < 0.025,
+            "{drink}: worst liquid error {}",
+            worst.liquid
+        );
+    }
+}
+
+/// Beer under its white head.
+#[test]
+fn perception_beer_with_foam_works() {
+    let worst = all_cameras("beer", 8.0);
+    assert!(worst.liquid < 0.025, "worst liquid error {}", worst.liquid);
+    assert!(worst.foam < 0.02, "worst foam error {}", worst.foam);
+}
+
 #[test]
 fn perception_water_works() {
     let worst = all_cameras("water", 0.0);
