@@ -145,6 +145,11 @@ enum FrameKind {
     NoLevel,
 }
 
+/// In HoldForFoam, a liquid this close under the target (fraction of
+/// container height) with its rise stopped ends the pour as reached.
+const HOLD_DONE_TOLERANCE: f64 = 0.004;
+/// A level rate below this (fraction/s) is a stopped rise.
+const HOLD_DONE_RATE_PER_S: f64 = 0.002;
 /// Estimates the level fit must hold before it may end a pour.
 const MIN_SAMPLES_TO_STOP: usize = 3;
 
@@ -553,6 +558,16 @@ impl Controller {
             Stage::Pouring => self.pid(liquid, fit.rate_per_s, fresh, dt_s),
             // HoldForFoam: `pour` runs only in the three pouring stages.
             _ => {
+                // The liquid at the target within the paper's accuracy, its
+                // rise stopped: done, rather than hold for a head that
+                // drains for minutes (beer) to let a last few ml through.
+                if fresh
+                    && liquid >= self.target_level - HOLD_DONE_TOLERANCE
+                    && fit.rate_per_s.abs() < HOLD_DONE_RATE_PER_S
+                {
+                    self.end_pour(self.reached_outcome(), now);
+                    return 0.0;
+                }
                 let backoff_due = self.last_backoff_ns.is_none_or(|t| {
                     now.saturating_sub(t) >= c.foam_backoff_interval_ms * NS_PER_MS
                 });
@@ -797,6 +812,33 @@ mod tests {
         // Once the foam fit has settled (one 300 ms window after the change).
         let resumed_ms = resumed_ms.unwrap();
         assert!((2_000..2_400).contains(&resumed_ms), "{resumed_ms}");
+    }
+
+    #[test]
+    fn foam_hold_with_liquid_at_target_is_done_works() {
+        // The liquid 0.3 % short and not rising, under a head that drains
+        // for minutes: the pour ends as reached instead of holding.
+        let mut c = Controller::new(ControllerConfig::default()).unwrap();
+        let name = FixedName::new("beer").unwrap();
+        let frame = |ms: u64| {
+            let k = (ms - 30) / 17;
+            let mut e = estimate(k + 1, k * 17 * MS, 0.597);
+            e.foam_top_level = 0.66;
+            e
+        };
+        let request = PourRequest::pour(1, 0.6, name, name);
+        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+        let mut done_ms = None;
+        for ms in 31..3_000u64 {
+            tick(&mut c, ms * MS, Some(frame(ms)), None);
+            if c.outcome() == Outcome::Done {
+                done_ms = Some(ms);
+                break;
+            }
+        }
+        let done_ms = done_ms.expect("the hold ends");
+        assert!(done_ms < 1_000, "{done_ms}");
+        assert_ne!(c.stage(), Stage::Pouring);
     }
 
     #[test]
