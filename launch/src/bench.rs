@@ -65,14 +65,6 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
         for &target in &p.targets_pct {
             let mut summaries = Vec::new();
             for &seed in &p.seeds {
-                let mut sim_args = Vec::new();
-                if p.perturb {
-                    sim_args.extend(["--perturb".to_string(), seed.to_string()]);
-                }
-                sim_args.extend([
-                    "--camera".to_string(),
-                    p.camera.clone().unwrap_or_else(|| "1".into()),
-                ]);
                 let request = SimPour {
                     drink: drink.clone(),
                     container: p.container.clone(),
@@ -83,7 +75,9 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     progress: false,
                     max_sim_s: 240.0,
                     settle_s: 3.0,
-                    sim_args,
+                    camera: p.camera.clone().unwrap_or_else(|| "1".into()),
+                    perturb: if p.perturb { seed } else { 0 },
+                    scenario: "plain".into(),
                     wait_for_glass_s: 10.0,
                 };
                 let summary = sim_pour::run(&request)?;

@@ -131,14 +131,9 @@ fn sim(args: SimArgs) -> ExitCode {
         progress: !args.json,
         max_sim_s: args.max_sim_s,
         settle_s: args.settle_s,
-        sim_args: vec![
-            "--perturb".into(),
-            args.perturb.to_string(),
-            "--scenario".into(),
-            args.scenario,
-            "--camera".into(),
-            args.camera,
-        ],
+        camera: args.camera,
+        perturb: args.perturb,
+        scenario: args.scenario,
         wait_for_glass_s: args.wait_for_glass_s,
     };
     match sim_pour::run(&request) {

@@ -31,8 +31,12 @@ pub struct SimPour {
     /// Wait this long in sim time after the can is upright, for the liquid
     /// in flight to land and the foam to settle, before reading the scale.
     pub settle_s: f64,
-    /// Extra arguments for pour-sim (camera, perturbation, scenario).
-    pub sim_args: Vec<String>,
+    /// Camera placement (a name from the camera data files).
+    pub camera: String,
+    /// Perturbation seed of the world (0: nominal).
+    pub perturb: u64,
+    /// Scripted changes of the scene (a scenario name).
+    pub scenario: String,
     /// How long (sim s) to wait for the operator to place a glass.
     pub wait_for_glass_s: f64,
 }
@@ -57,16 +61,8 @@ const FOAM_WAIT_MAX_S: f64 = 60.0;
 pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
     let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
     let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
-    if let Some(i) = p.sim_args.iter().position(|a| a == "--camera") {
-        if let Some(name) = p.sim_args.get(i + 1) {
-            sim::camera::CameraConfig::load(name).map_err(|e| anyhow!("{e}"))?;
-        }
-    }
-    if let Some(i) = p.sim_args.iter().position(|a| a == "--scenario") {
-        if let Some(name) = p.sim_args.get(i + 1) {
-            sim::scenario::Scenario::parse(name).map_err(|e| anyhow!("{e}"))?;
-        }
-    }
+    sim::camera::CameraConfig::load(&p.camera).map_err(|e| anyhow!("{e}"))?;
+    sim::scenario::Scenario::parse(&p.scenario).map_err(|e| anyhow!("{e}"))?;
     if !(p.target_pct > 0.0 && p.target_pct <= 100.0) {
         bail!(
             "target {} % is outside 0-100 (exclusive of 0)",
@@ -116,20 +112,19 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         p.container.clone(),
         "--seed".into(),
         p.seed.to_string(),
+        "--camera".into(),
+        p.camera.clone(),
+        "--perturb".into(),
+        p.perturb.to_string(),
+        "--scenario".into(),
+        p.scenario.clone(),
     ]);
     if p.realtime {
         sim_args.push("--realtime".into());
     }
-    sim_args.extend(p.sim_args.iter().cloned());
     // Perception is told the camera's focal length, as a RealSense
     // reports its intrinsics; nothing else about the scene.
-    let camera_name = p
-        .sim_args
-        .iter()
-        .position(|a| a == "--camera")
-        .and_then(|i| p.sim_args.get(i + 1))
-        .map_or("1", String::as_str);
-    let camera = sim::camera::CameraConfig::load(camera_name).map_err(|e| anyhow!("{e}"))?;
+    let camera = sim::camera::CameraConfig::load(&p.camera).map_err(|e| anyhow!("{e}"))?;
     let mut perception_args = common.clone();
     perception_args.extend(["--focal-px".to_string(), camera.image.focal_px.to_string()]);
     cell.spawn("rt-control", &control_bin, &common)?;

@@ -81,8 +81,7 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     const TAIL_ABOVE_FLOOR: f32 = 4.0;
     let floor_rows = y_top..top.saturating_sub(3).max(y_top);
     let mut floor = if floor_rows.len() >= 3 {
-        let mut above: Vec<f32> = change[floor_rows].to_vec();
-        median(&mut above)
+        median_of(&change[floor_rows])
     } else {
         5.0
     };
@@ -93,16 +92,14 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
     if start < top.saturating_sub(1) {
         let rows = y_top..start.saturating_sub(2).max(y_top);
         if rows.len() >= 3 {
-            let mut above: Vec<f32> = change[rows].to_vec();
-            floor = median(&mut above);
+            floor = median_of(&change[rows]);
         }
     }
     let plateau_rows = top..(top + 12).min(y_bottom);
     let plateau = if plateau_rows.is_empty() {
         change[top]
     } else {
-        let mut inside: Vec<f32> = change[plateau_rows].to_vec();
-        median(&mut inside)
+        median_of(&change[plateau_rows])
     };
     let confidence = ((plateau - floor) / (2.0 * CHANGED_SUM)).clamp(0.0, 1.0);
     // Rows from the first faint change to half way up the plateau.
@@ -210,6 +207,15 @@ fn percentile(values: &mut [f32], q: f32) -> f32 {
     let k = ((values.len() - 1) as f32 * q) as usize;
     values.select_nth_unstable_by(k, f32::total_cmp);
     values[k]
+}
+
+/// Median of a few hundred values at most, sorted in a copy on the stack
+/// (no allocation per frame).
+fn median_of(values: &[f32]) -> f32 {
+    let mut copy = [0.0f32; 512];
+    let n = values.len().min(copy.len());
+    copy[..n].copy_from_slice(&values[..n]);
+    median(&mut copy[..n])
 }
 
 fn median(values: &mut [f32]) -> f32 {
@@ -415,13 +421,16 @@ pub fn measure_levels(
     // first rows is a tinted drink below it, seen against a plain
     // background (which can look as foam by its colour alone).
     let foam_grey = {
-        let rows: Vec<f32> = (foam_start..(foam_start + 12).min(y_bottom))
+        let mut rows = [0.0f32; 8];
+        let mut n = 0;
+        for y in (foam_start..(foam_start + 12).min(y_bottom))
             .filter(|&y| scratch.foam[y])
             .take(8)
-            .map(|y| scratch.grey[y])
-            .collect();
-        let mut rows = rows;
-        median(&mut rows)
+        {
+            rows[n] = scratch.grey[y];
+            n += 1;
+        }
+        median(&mut rows[..n])
     };
     let same_foam = |y: usize| scratch.foam[y] && scratch.grey[y] >= FOAM_SAME_GREY * foam_grey;
     let mut foam_end = foam_start;

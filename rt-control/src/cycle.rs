@@ -8,8 +8,8 @@ use iceoryx2::prelude::*;
 use rt_control::{q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{
-    ArmCommand, Instance, LevelEstimate, SequenceCheck, Stage, Validate, LAYOUT_VERSION, NS_PER_MS,
-    POUR_JOINT,
+    ArmCommand, Instance, InvalidSample, LevelEstimate, SequenceCheck, Stage, Validate,
+    LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
 };
 use std::time::{Duration, Instant};
 
@@ -56,7 +56,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     let mut frames = SequenceCheck::new();
     let mut estimate: Option<LevelEstimate> = None;
     let mut hold_joints: Option<[f64; 7]> = None;
-    let mut refused_estimates = 0u64;
+    let mut refused = Refused::default();
     let mut stopping: Option<Instant> = None;
     let mut iterations = 0u64;
     let mut last_tick_at = Instant::now();
@@ -93,21 +93,16 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
                 .and_then(|()| frames.accept(sample.frame_seq))
             {
                 Ok(()) => estimate = Some(*sample),
-                Err(why) => {
-                    refused_estimates += 1;
-                    if refused_estimates.is_power_of_two() {
-                        eprintln!(
-                            "rt-control: refused an estimate ({why}); {refused_estimates} so far"
-                        );
-                    }
-                }
+                // Counted here, reported when the process ends: no
+                // printing inside the 1 kHz cycle.
+                Err(why) => refused.estimate(why),
             }
         }
         let mut request = None;
         while let Some(sample) = requests.receive().context("receiving a request")? {
             match sample.validate() {
                 Ok(()) => request = Some(*sample),
-                Err(why) => eprintln!("rt-control: refused a request ({why})"),
+                Err(why) => refused.request(why),
             }
         }
         if stopping.is_some() && request.is_none() && controller.request_id() != 0 {
@@ -149,6 +144,45 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
             status_out
                 .send_copy(outputs.status)
                 .context("publishing the status")?;
+        }
+    }
+}
+
+/// Samples refused by validation, counted in the cycle and reported once,
+/// when the process ends.
+#[derive(Debug, Default)]
+struct Refused {
+    estimates: u64,
+    requests: u64,
+    last_estimate: Option<InvalidSample>,
+    last_request: Option<InvalidSample>,
+}
+
+impl Refused {
+    fn estimate(&mut self, why: InvalidSample) {
+        self.estimates += 1;
+        self.last_estimate = Some(why);
+    }
+
+    fn request(&mut self, why: InvalidSample) {
+        self.requests += 1;
+        self.last_request = Some(why);
+    }
+}
+
+impl Drop for Refused {
+    fn drop(&mut self) {
+        if let Some(why) = self.last_estimate {
+            eprintln!(
+                "rt-control: refused {} estimates (last: {why})",
+                self.estimates
+            );
+        }
+        if let Some(why) = self.last_request {
+            eprintln!(
+                "rt-control: refused {} requests (last: {why})",
+                self.requests
+            );
         }
     }
 }

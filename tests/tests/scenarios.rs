@@ -16,10 +16,11 @@ fn run(scenario: &str) -> (serde_json::Value, String, bool) {
     (summary(&output), stderr, output.status.success())
 }
 
-#[test]
-fn scenario_no_cup_then_cup_works() {
-    let (s, stderr, ok) = run("no-cup-then-cup");
-    assert!(stderr.contains("no container in view"), "{stderr}");
+/// The pre-pour check refuses the scene with one of `prompts`, the scene
+/// is put right, and the pour then ends normally at its target.
+fn pours_after_a_prompt(scenario: &str, prompts: &[&str]) {
+    let (s, stderr, ok) = run(scenario);
+    assert!(prompts.iter().any(|p| stderr.contains(p)), "{stderr}");
     assert_eq!(s["outcome"], "done", "{s}");
     assert!(ok);
     assert!(
@@ -29,19 +30,17 @@ fn scenario_no_cup_then_cup_works() {
 }
 
 #[test]
+fn scenario_no_cup_then_cup_works() {
+    pours_after_a_prompt("no-cup-then-cup", &["no container in view"]);
+}
+
+#[test]
 fn scenario_mug_then_glass_works() {
-    let (s, stderr, ok) = run("mug-then-glass");
-    // The pre-pour check must refuse the mug; perception now reports it as
-    // no container rather than an opaque one (see the issue note).
-    assert!(
-        stderr.contains("not transparent") || stderr.contains("no container in view"),
-        "{stderr}"
-    );
-    assert_eq!(s["outcome"], "done", "{s}");
-    assert!(ok);
-    assert!(
-        (s["final_level_pct_scale"].as_f64().unwrap() - 50.0).abs() <= 2.0,
-        "{s}"
+    // Perception now reports the mug as no container rather than an opaque
+    // one (see the issue note); either way it must be refused.
+    pours_after_a_prompt(
+        "mug-then-glass",
+        &["not transparent", "no container in view"],
     );
 }
 
