@@ -8,6 +8,7 @@
 //! from above): the walls are the widest pair of edge runs that start and
 //! end on the same rows, with the rim's ellipse centred on their tops.
 
+use crate::profile::{Outline, Profile, CURVED_RATIO};
 use crate::Rgb8;
 
 /// A horizontal gradient above this (grey levels over 2 px) is an edge, not
@@ -35,6 +36,9 @@ pub struct ContainerView {
     pub bottom_half_minor_px: f32,
     /// The background is seen through it.
     pub transparent: bool,
+    /// The shape of a container that widens upward (a bowl); `None` for
+    /// straight walls.
+    pub profile: Option<Profile>,
 }
 
 impl ContainerView {
@@ -58,6 +62,9 @@ impl ContainerView {
     /// which rim and bottom ellipses belong to circles of the same radius.
     /// Without a pitch, rows are taken as linear in height.
     pub fn fraction_of_edge(&self, edge_px: f32, back: bool, camera: &Intrinsics) -> f32 {
+        if let Some(profile) = &self.profile {
+            return profile.fraction_of_edge(edge_px, back, camera);
+        }
         let sign = if back { -1.0 } else { 1.0 };
         let rim = self.rim_row_px + sign * self.rim_half_minor_px;
         let bottom = self.bottom_row_px + sign * self.bottom_half_minor_px;
@@ -73,6 +80,9 @@ impl ContainerView {
     /// The camera's pitch below the horizontal, rad, or `None` when the
     /// ellipses do not fix it.
     pub fn pitch_rad(&self, camera: &Intrinsics) -> Option<f32> {
+        if let Some(profile) = &self.profile {
+            return Some(profile.pitch_rad);
+        }
         let ratio = |centre: f32, half: f32, pitch: f32| {
             let back = camera.depression_rad(centre - half, pitch).tan();
             let front = camera.depression_rad(centre + half, pitch).tan();
@@ -192,6 +202,39 @@ pub fn find_walls_in(
     search_walls(frame, columns, false, scratch)
 }
 
+/// Whether the walls of a known container are still where they were: an
+/// edge on most rows of the upper half of each wall line (the part between
+/// the rim and the contents' highest reach, which what is poured in does not
+/// change), within `tolerance_px` of its column.
+pub fn walls_still_there(frame: &Rgb8, walls: &Walls, tolerance_px: f32) -> bool {
+    const SHARE: f32 = 0.6;
+    let (w, h) = (frame.width, frame.height);
+    let top = (walls.top_px.max(1.0)) as usize;
+    let half = (walls.top_px + 0.5 * (walls.bottom_px - walls.top_px)) as usize;
+    let rows = top..half.min(h - 1);
+    if rows.len() < 4 {
+        return false;
+    }
+    let reach = tolerance_px.ceil() as usize + 1;
+    let has_edges = |column: f32, inward: bool| {
+        let c = column.max(0.0) as usize;
+        let (from, to) = if inward {
+            (c.saturating_sub(reach), c + reach + 4)
+        } else {
+            (c.saturating_sub(reach + 4), c + reach)
+        };
+        let (from, to) = (from.max(1), to.min(w - 1));
+        let on = rows
+            .clone()
+            .filter(|&y| {
+                (from..to).any(|x| (frame.grey(x + 1, y) - frame.grey(x - 1, y)).abs() > EDGE_GREY)
+            })
+            .count();
+        on as f32 >= SHARE * rows.len() as f32
+    };
+    has_edges(walls.left_px, true) && has_edges(walls.right_px, false)
+}
+
 fn search_walls(
     frame: &Rgb8,
     columns: std::ops::Range<usize>,
@@ -213,11 +256,18 @@ fn search_walls(
             let i = x * 3;
             (f32::from(row[i]) + f32::from(row[i + 1]) + f32::from(row[i + 2])) / 3.0
         };
+        // A wall's line leans a little (vertical lines converge in a
+        // pitched camera's image): an edge counts for its column and both
+        // neighbours, once per row.
+        let mut counted_to = 0;
         let (mut prev, mut here) = (grey(x_from - 1), grey(x_from));
         for x in x_from..x_to {
             let next = grey(x + 1);
             if (next - prev).abs() > EDGE_GREY {
-                scratch.column_edges[x] += 1;
+                for c in (x - 1).max(counted_to)..(x + 2).min(w) {
+                    scratch.column_edges[c] += 1;
+                }
+                counted_to = (x + 2).min(w);
             }
             prev = here;
             here = next;
@@ -236,8 +286,17 @@ fn search_walls(
             continue;
         }
         let start = x;
-        while x < x_to && is_wall(x) {
-            x += 1;
+        // A curved wall (a bowl's) leaves its edge in one column for a few
+        // rows only: columns a gap or two apart belong to one run.
+        const GAP_COLUMNS: usize = 3;
+        loop {
+            while x < x_to && is_wall(x) {
+                x += 1;
+            }
+            match (x..(x + GAP_COLUMNS + 1).min(x_to)).find(|&g| is_wall(g)) {
+                Some(g) => x = g,
+                None => break,
+            }
         }
         // A line that leaves the image at the top or the bottom is part of
         // the room (or a stream from above), not a container standing in
@@ -264,14 +323,28 @@ fn search_walls(
                 continue;
             }
             let length = (a.bottom - a.top).max(b.bottom - b.top);
+            // The walls' tops meet the rim; where their edges fade out at
+            // the base depends on its curve (a bowl's) and the noise, and
+            // once it holds something, on what is inside: a known
+            // container's walls (`!need_rim`) are matched by their tops.
             let tolerance = 4.0 + 0.06 * length;
-            if (a.top - b.top).abs() > tolerance || (a.bottom - b.bottom).abs() > tolerance {
+            let base_tolerance = 4.0 + 0.15 * length;
+            // One wall's upper part may be lost against a background as
+            // bright as the body (the lit side of a white mug before a white
+            // wall): with a rim to check against, the higher top counts.
+            let bottoms_apart = (a.bottom - b.bottom).abs() > base_tolerance;
+            let tops_apart = (a.top - b.top).abs() > tolerance;
+            if (tops_apart && !need_rim) || (need_rim && bottoms_apart) {
                 continue;
             }
             let walls = Walls {
                 left_px: a.start as f32,
                 right_px: b.end as f32,
-                top_px: 0.5 * (a.top + b.top),
+                top_px: if tops_apart {
+                    a.top.min(b.top)
+                } else {
+                    0.5 * (a.top + b.top)
+                },
                 bottom_px: 0.5 * (a.bottom + b.bottom),
             };
             let wider =
@@ -299,18 +372,27 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
     let (back, front) = ellipse_crossings(
         frame,
         centre,
-        top - 0.5 * half_width,
+        top - 0.7 * half_width,
         top + 0.6 * half_width,
         true,
     )?;
     let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
-    ((middle - top).abs() <= half_minor + 4.0).then_some((back, front))
+    // The walls' upper part may be lost against a background as bright as
+    // the body (a white mug before a white wall): the rim may then sit
+    // above where their lines start, never below.
+    let lost = 0.25 * (walls.bottom_px - walls.top_px);
+    (middle - top <= half_minor + 4.0 && top - middle <= half_minor + 4.0 + lost)
+        .then_some((back, front))
 }
 
 /// Finds the container and its ellipses, or `None`. Needs the rim's
 /// highlight and the base's ring to be visible: run it on an empty
 /// container (the reference).
-pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerView> {
+pub fn find_container(
+    frame: &Rgb8,
+    camera: &Intrinsics,
+    scratch: &mut Scratch,
+) -> Option<ContainerView> {
     let walls = find_walls(frame, scratch)?;
     let bottom = walls.bottom_px;
     let (left, right) = (walls.left_px, walls.right_px);
@@ -319,14 +401,16 @@ pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerVi
     // The rim's highlight and the base's dark ring cross the centre column
     // twice each: at the back and at the front of their ellipses.
     let (rim_back, rim_front) = rim_between(frame, &walls)?;
-    let (bottom_back, bottom_front) = ellipse_crossings(
+    let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
+    let Some((bottom_back, bottom_front)) = ellipse_crossings(
         frame,
         centre,
         bottom - 0.9 * half_width,
         bottom + 0.5 * half_width,
         false,
-    )?;
-    let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
+    ) else {
+        return opaque_without_base(frame, &walls, rim_row, rim_b);
+    };
     let (bottom_row, bottom_b) = (
         0.5 * (bottom_back + bottom_front),
         0.5 * (bottom_front - bottom_back),
@@ -342,9 +426,90 @@ pub fn find_container(frame: &Rgb8, scratch: &mut Scratch) -> Option<ContainerVi
         rim_half_minor_px: rim_b,
         bottom_half_minor_px: bottom_b,
         transparent: false,
+        profile: None,
     };
+    if let Some((rim_left, rim_right)) = rim_sides(frame, &view) {
+        let outline = Outline {
+            rim_back_px: rim_back,
+            rim_front_px: rim_front,
+            base_back_px: bottom_back,
+            base_front_px: bottom_front,
+            rim_left_px: rim_left,
+            rim_right_px: rim_right,
+            walls_bottom_px: walls.bottom_px,
+        };
+        view.profile =
+            Profile::measure(frame, &outline, camera).filter(|p| p.widening() > CURVED_RATIO);
+    }
     view.transparent = looks_transparent(frame, &view);
     Some(view)
+}
+
+/// A container whose base is not seen: an opaque body (a mug) hides it.
+/// Its bottom is taken where the walls end, as far under the rim's ellipse
+/// as the rim's own half minor axis. `None` when the inside looks like the
+/// background after all: a glass whose base was missed has nothing to
+/// measure against.
+fn opaque_without_base(
+    frame: &Rgb8,
+    walls: &Walls,
+    rim_row_px: f32,
+    rim_half_minor_px: f32,
+) -> Option<ContainerView> {
+    let view = ContainerView {
+        left_px: walls.left_px,
+        right_px: walls.right_px,
+        rim_row_px,
+        bottom_row_px: walls.bottom_px - rim_half_minor_px,
+        rim_half_minor_px,
+        bottom_half_minor_px: rim_half_minor_px,
+        transparent: false,
+        profile: None,
+    };
+    if view.bottom_row_px < rim_row_px + MIN_WIDTH_PX as f32 * 0.5 {
+        return None;
+    }
+    (!looks_transparent(frame, &view)).then_some(view)
+}
+
+/// Outermost columns of the rim's highlight, near the walls' tops, to
+/// sub-pixel precision: where its ellipse is widest.
+fn rim_sides(frame: &Rgb8, view: &ContainerView) -> Option<(f32, f32)> {
+    const MIN_RIDGE_GREY: f32 = 15.0;
+    let width = view.right_px - view.left_px;
+    let rows = (view.rim_row_px - 6.0).max(2.0) as usize
+        ..((view.rim_row_px + 7.0) as usize).min(frame.height - 2);
+    let ridge = |x: usize, y: usize| {
+        let here = frame.grey(x, y);
+        (here - frame.grey(x - 2, y)).min(here - frame.grey(x + 2, y))
+    };
+    // The strongest ridge of each row within `columns`, outermost over rows.
+    let side = |columns: std::ops::Range<usize>, outward: f32| {
+        let mut best: Option<f32> = None;
+        for y in rows.clone() {
+            let peak = columns
+                .clone()
+                .map(|x| (x, ridge(x, y)))
+                .filter(|&(_, r)| r > MIN_RIDGE_GREY)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((x, _)) = peak {
+                let at = x as f32 + 0.5 + subpixel(ridge(x - 1, y), ridge(x, y), ridge(x + 1, y));
+                if best.is_none_or(|b| (at - b) * outward > 0.0) {
+                    best = Some(at);
+                }
+            }
+        }
+        best
+    };
+    let left = view.left_px as usize;
+    let right = view.right_px as usize;
+    let reach = (0.1 * width) as usize;
+    let left_side = side(left.saturating_sub(4).max(3)..left + reach, -1.0)?;
+    let right_side = side(
+        right.saturating_sub(reach)..(right + 4).min(frame.width - 3),
+        1.0,
+    )?;
+    Some((left_side, right_side))
 }
 
 /// First and last row (continuous) of the longest run of edge rows in the
@@ -446,8 +611,14 @@ fn subpixel(before: f32, at: f32, after: f32) -> f32 {
 
 /// A glass shows the background through it: its inside looks like the
 /// table and wall beside it. An opaque body does not.
+///
+/// Rows are taken from the rim's back down to the base's back: through a
+/// wide bowl seen from above, the inside of the rim's ellipse is all the
+/// camera sees of what is behind; rows on the rim's near highlight are
+/// skipped.
 fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
-    let y0 = (view.rim_row_px + view.rim_half_minor_px + 3.0).max(0.0) as usize;
+    let rim_front = view.rim_row_px + view.rim_half_minor_px;
+    let y0 = (view.rim_row_px - view.rim_half_minor_px + 3.0).max(0.0) as usize;
     let y1 = (view.bottom_row_px - view.bottom_half_minor_px - 3.0).max(0.0) as usize;
     let xc = view.centre_px();
     let a = view.half_width_px();
@@ -457,7 +628,10 @@ fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
     let right_out = (view.right_px as usize + 6).min(frame.width - 1)
         ..(view.right_px as usize + 16).min(frame.width - 1);
     let (mut diff, mut rows) = (0.0, 0);
-    for y in (y0..y1.min(frame.height)).step_by(2) {
+    for y in (y0..y1.min(frame.height))
+        .step_by(2)
+        .filter(|&y| (y as f32 + 0.5 - rim_front).abs() > 3.0)
+    {
         let mean = |xs: std::ops::Range<usize>| {
             let n = xs.len().max(1) as f32;
             xs.map(|x| frame.grey(x, y)).sum::<f32>() / n

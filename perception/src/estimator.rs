@@ -12,6 +12,9 @@ use shared_types::LevelEstimate;
 const REFERENCE_FRAMES: usize = 4;
 /// A container that moved more than this is another scene: new reference.
 const MOVED_PX: f32 = 4.0;
+/// Frames in a row without the walls where they were before the container
+/// counts as gone or moved (a sixth of a second at 60 Hz).
+const MISSED_BEFORE_GONE: u32 = 10;
 
 /// Turns frames into estimates.
 #[derive(Debug)]
@@ -22,6 +25,8 @@ pub struct Estimator {
     gathering: Vec<u32>,
     gathered: usize,
     gathering_walls: Option<Walls>,
+    /// Frames in a row in which the walls were not found where they were.
+    missed: u32,
     reference: Vec<u8>,
     reference_size: (usize, usize),
     view: Option<ContainerView>,
@@ -46,6 +51,7 @@ impl Estimator {
             gathering: Vec::new(),
             gathered: 0,
             gathering_walls: None,
+            missed: 0,
             reference: Vec::new(),
             reference_size: (0, 0),
             view: None,
@@ -71,6 +77,7 @@ impl Estimator {
         self.walls = None;
         self.gathered = 0;
         self.gathering_walls = None;
+        self.missed = 0;
     }
 
     /// The estimate for one frame.
@@ -83,6 +90,7 @@ impl Estimator {
         let mut out = LevelEstimate::empty(frame_seq, capture_time_ns);
         // Where the walls were, with room for them to move past MOVED_PX.
         let seen = match self.walls {
+            Some(w) if container::walls_still_there(frame, &w, MOVED_PX) => Some(w),
             Some(w) => {
                 let margin = 3.0 * MOVED_PX + 8.0;
                 let from = (w.left_px - margin).max(0.0) as usize;
@@ -91,20 +99,34 @@ impl Estimator {
             }
             None => find_walls(frame, &mut self.container_scratch),
         };
-        let Some(seen) = seen else {
-            // Nothing there: whatever comes next is a new container.
+        if self.view.is_some() && (frame.width, frame.height) != self.reference_size {
             self.reset();
+        }
+        // Not seen where the reference saw it: gone, moved, or only one
+        // frame's noise or the stream breaking a wall's line (or making a
+        // line of its own). Only a change that lasts counts.
+        let as_before = match (seen, self.walls) {
+            (Some(s), Some(w)) => w.same_place(&s, MOVED_PX),
+            (None, Some(_)) => false,
+            (_, None) => true,
+        };
+        if as_before {
+            self.missed = 0;
+        } else if self.missed < MISSED_BEFORE_GONE {
+            // Not seen this frame (the controller times a lasting absence),
+            // but the reference is kept for when it shows again.
+            self.missed += 1;
+            out.confidence = 0.3;
+            return out;
+        } else {
+            // A different container, placement, or none.
+            self.reset();
+        }
+        let Some(seen) = seen else {
             out.confidence = 0.7;
             return out;
         };
         out.container_present = true;
-        if self.view.is_some() && (frame.width, frame.height) != self.reference_size {
-            self.reset();
-        }
-        if self.walls.is_some_and(|w| !w.same_place(&seen, MOVED_PX)) {
-            // Moved: a different container or placement.
-            self.reset();
-        }
         let Some(view) = self.view else {
             self.gather(frame, &seen);
             out.container_transparent = self.view.is_some_and(|v| v.transparent);
@@ -166,7 +188,10 @@ impl Estimator {
             height: frame.height,
             pixels: &self.reference,
         };
-        self.view = find_container(&reference, &mut self.container_scratch);
+        let camera = self
+            .intrinsics
+            .unwrap_or_else(|| Intrinsics::d435(frame.width, frame.height));
+        self.view = find_container(&reference, &camera, &mut self.container_scratch);
         self.walls = self.view.is_some().then_some(*seen);
         self.gathered = 0;
         self.gathering_walls = None;

@@ -136,8 +136,12 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         // surface sheen, then its slow darkening) says nothing about
         // where the edge is.
         let climbs = slope * (last_fit - first_fit + 1.0) >= 0.5 * (high - low);
-        if slope > 0.0 && climbs {
-            let intercept = (sd - slope * sy) / n;
+        let intercept = (sd - slope * sy) / n;
+        // Above the first changed row the ramp hides under the noise; a
+        // line that would stand clear of it there fits a step and a slower
+        // rise after it (the stream's edge over the surface), not a ramp.
+        let hidden_above = intercept - 0.5 * slope <= floor + 2.0 * TAIL_ABOVE_FLOOR;
+        if slope > 0.0 && climbs && hidden_above {
             let edge = start as f32 - intercept / slope;
             return (
                 edge.clamp(start as f32 - 24.0, start as f32 + 1.0),
@@ -147,9 +151,20 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         }
     }
     // A sharp edge (dark drink, foam): the first changed row's top, moved
-    // by how far it changed.
-    let first = change[start];
-    let f = ((first - floor) / (plateau - floor).max(1.0)).clamp(0.0, 1.0);
+    // by how far it changed. When the row above changed part way (the edge
+    // crosses it), the change is taken as linear between the two rows'
+    // centres and the edge is where it reaches nothing.
+    let share = |y: usize| ((change[y] - floor) / (plateau - floor).max(1.0)).clamp(0.0, 1.0);
+    let f = share(start);
+    let above = if start > y_top { share(start - 1) } else { 0.0 };
+    if above > 0.05 && f > above + 0.1 {
+        let edge = start as f32 - 0.5 - above / (f - above);
+        return (
+            edge.clamp(start as f32 - 1.5, start as f32 + 1.0),
+            confidence,
+            ramp_rows,
+        );
+    }
     (start as f32 + 1.0 - f, confidence, ramp_rows)
 }
 

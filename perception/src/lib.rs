@@ -13,6 +13,7 @@ pub mod estimator;
 pub mod frame;
 pub mod level;
 pub mod node;
+pub mod profile;
 
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;
