@@ -13,6 +13,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::data_files;
 use crate::perturb::Param;
 
 /// The embedded cameras, in the order [`CameraConfig::list`] gives them.
@@ -198,14 +199,10 @@ impl CameraConfig {
 
     /// The embedded camera `name`.
     pub fn load(name: &str) -> Result<CameraConfig, CameraError> {
-        let text = EMBEDDED
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| CameraError::Unknown {
-                name: name.to_owned(),
-                known: &NAMES,
-            })?;
+        let text = data_files::embedded(&EMBEDDED, name).map_err(|_| CameraError::Unknown {
+            name: name.to_owned(),
+            known: &NAMES,
+        })?;
         CameraConfig::parse(name, text)
     }
 

@@ -15,7 +15,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::can::M3_PER_ML;
-use crate::drink::{is_plain_name, names_in_dir};
+use crate::data_files::{self, Missing};
 
 const EMBEDDED: [(&str, &str); 5] = [
     ("cup", include_str!("../data/containers/cup.toml")),
@@ -94,6 +94,18 @@ struct ContainerSpec {
     graduations_ml: Vec<f64>,
 }
 
+impl ContainerError {
+    fn missing(name: &str, missing: Missing) -> ContainerError {
+        match missing {
+            Missing::Unknown { known } => ContainerError::Unknown {
+                name: name.to_owned(),
+                known,
+            },
+            Missing::Io { path, source } => ContainerError::Io { path, source },
+        }
+    }
+}
+
 fn yes() -> bool {
     true
 }
@@ -123,29 +135,15 @@ impl Container {
 
     /// The embedded container `name`: `Ok(None)` for `none` (no container).
     pub fn load(name: &str) -> Result<Option<Container>, ContainerError> {
-        let text = EMBEDDED
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| ContainerError::Unknown {
-                name: name.to_owned(),
-                known: NAMES.iter().map(|n| (*n).to_owned()).collect(),
-            })?;
+        let text =
+            data_files::embedded(&EMBEDDED, name).map_err(|m| ContainerError::missing(name, m))?;
         Container::parse(name, text)
     }
 
     /// Container `name` from `DIR/name.toml`; an unknown name lists the
     /// files that are there.
     pub fn load_from_dir(dir: &Path, name: &str) -> Result<Option<Container>, ContainerError> {
-        let path = dir.join(format!("{name}.toml"));
-        if !is_plain_name(name) || !path.is_file() {
-            return Err(ContainerError::Unknown {
-                name: name.to_owned(),
-                known: names_in_dir(dir),
-            });
-        }
-        let text =
-            std::fs::read_to_string(&path).map_err(|source| ContainerError::Io { path, source })?;
+        let text = data_files::from_dir(dir, name).map_err(|m| ContainerError::missing(name, m))?;
         Container::parse(name, &text)
     }
 

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::data_files::{self, Missing};
 use crate::perturb::Param;
 
 /// Names of the embedded drinks, in the order [`Drink::list`] gives them.
@@ -23,6 +24,18 @@ const EMBEDDED: [(&str, &str); 5] = [
 ];
 
 const NAMES: [&str; 5] = ["coke", "mtn-dew", "sprite", "water", "beer"];
+
+impl DrinkError {
+    fn missing(name: &str, missing: Missing) -> DrinkError {
+        match missing {
+            Missing::Unknown { known } => DrinkError::Unknown {
+                name: name.to_owned(),
+                known,
+            },
+            Missing::Io { path, source } => DrinkError::Io { path, source },
+        }
+    }
+}
 
 /// Why a drink could not be loaded.
 #[derive(Debug, Error)]
@@ -113,29 +126,15 @@ impl Drink {
 
     /// The embedded drink `name`.
     pub fn load(name: &str) -> Result<Drink, DrinkError> {
-        let text = EMBEDDED
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| DrinkError::Unknown {
-                name: name.to_owned(),
-                known: NAMES.iter().map(|n| (*n).to_owned()).collect(),
-            })?;
+        let text =
+            data_files::embedded(&EMBEDDED, name).map_err(|m| DrinkError::missing(name, m))?;
         Drink::parse(name, text)
     }
 
     /// Drink `name` from `DIR/name.toml`; an unknown name lists the files
     /// that are there.
     pub fn load_from_dir(dir: &Path, name: &str) -> Result<Drink, DrinkError> {
-        let path = dir.join(format!("{name}.toml"));
-        if !is_plain_name(name) || !path.is_file() {
-            return Err(DrinkError::Unknown {
-                name: name.to_owned(),
-                known: names_in_dir(dir),
-            });
-        }
-        let text =
-            std::fs::read_to_string(&path).map_err(|source| DrinkError::Io { path, source })?;
+        let text = data_files::from_dir(dir, name).map_err(|m| DrinkError::missing(name, m))?;
         Drink::parse(name, &text)
     }
 
@@ -208,33 +207,6 @@ impl Drink {
         }
         Ok(())
     }
-}
-
-/// A name that stays inside its directory.
-pub(crate) fn is_plain_name(name: &str) -> bool {
-    !name.is_empty()
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-}
-
-/// Stems of the `.toml` files in `dir`, sorted (empty if unreadable).
-pub(crate) fn names_in_dir(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let p = e.path();
-            if p.extension().is_some_and(|x| x == "toml") {
-                p.file_stem().and_then(|s| s.to_str()).map(str::to_owned)
-            } else {
-                None
-            }
-        })
-        .collect();
-    names.sort();
-    names
 }
 
 #[cfg(test)]

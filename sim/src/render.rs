@@ -399,15 +399,17 @@ impl Renderer {
         let mut far = vec![[0.0f32; 4]; layer_len];
         if let Some(look) = container {
             // The rim catches the light along its whole round; the base's
-            // edge is a darker line. Peak coverage of each line.
+            // edge is a darker line, seen only through glass (an opaque
+            // body hides its inside). Peak coverage of each line.
             let lines = [
                 (look.height_m(), [255.0, 255.0, 255.0], 0.75),
                 (0.0, [60.0, 60.0, 60.0], 0.6),
             ];
+            let drawn = if look.transparent { 2 } else { 1 };
             // A pixel's coverage by one line is its largest from any point
             // of the line (the points overlap).
             let mut coverage = vec![[0.0f32; 2]; layer_len];
-            for (z_m, rgb, strength) in lines {
+            for (z_m, rgb, strength) in lines.into_iter().take(drawn) {
                 let circle = Circle { z_m, strength };
                 coverage.fill([0.0; 2]);
                 draw_circle(
