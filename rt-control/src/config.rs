@@ -100,6 +100,31 @@ pub struct ControllerConfig {
     /// Least time between two foam back-offs, ms (500: lets the foam answer
     /// the previous one).
     pub foam_backoff_interval_ms: u64,
+    /// How far the foam top may stand above the target before the pour holds
+    /// for it, fraction (1.0: up to `capacity_level - foam_capacity_margin`).
+    /// The paper holds at the target itself (0.0) because its segmentation
+    /// cannot see the liquid under a head. Perception here reads the
+    /// liquid's front edge under the foam and the pour ends on the settled
+    /// level (see `foam_liquid_fraction`), so a head only has to fit in the
+    /// glass; waiting for a beer's head to sink under the target took minutes.
+    pub foam_headroom: f64,
+    /// At the target with a head still seen (taller than `head_seen`), the
+    /// can backs off to `pour_min_tilt_rad` (the outflow stops) and waits
+    /// this long at most for the head to come down, then finishes or tops
+    /// up on what it sees, ms (8000: a soda's head, 2-4 s of time constant,
+    /// is down to a tenth; a beer's is not, and its settled level counts).
+    /// The paper's wait-to-observe: under a thin head the liquid's edge is
+    /// hard to see, and a bowl's shallow level needs it. 0: no wait.
+    pub foam_settle_wait_ms: u64,
+    /// A head taller than this is seen, fraction (0.01: below it the liquid
+    /// under it reads within the 2 % a pour is allowed).
+    pub head_seen: f64,
+    /// Share of a head's height that is liquid and comes down as the foam
+    /// collapses (0.1: wet soda and beer foam hold 5-15 %). The scale
+    /// weighs it already: the pour ends when the liquid plus this share of
+    /// the foam above it reaches the target, not the liquid alone (under
+    /// a long-lived head the difference is a few % of the glass).
+    pub foam_liquid_fraction: f64,
     /// Shaper velocity limit, rad/s (1.2: 46 % of joint 7's 2.61; 55 deg in
     /// about a second, gentle on the liquid in the can).
     pub velocity_limit_rad_s: f64,
@@ -142,6 +167,10 @@ impl Default for ControllerConfig {
             foam_capacity_margin: 0.03,
             foam_resume_hysteresis: 0.01,
             foam_backoff_interval_ms: 500,
+            foam_headroom: 1.0,
+            foam_settle_wait_ms: 8000,
+            head_seen: 0.01,
+            foam_liquid_fraction: 0.1,
             velocity_limit_rad_s: 1.2,
             acceleration_limit_rad_s2: 6.0,
             jerk_limit_rad_s3: 300.0,
@@ -313,6 +342,10 @@ impl ControllerConfig {
             0,
             10_000,
         )?;
+        check("foam_headroom", self.foam_headroom, 0.0, 1.0)?;
+        check_ms("foam_settle_wait_ms", self.foam_settle_wait_ms, 0, 120_000)?;
+        check("head_seen", self.head_seen, 0.0, 0.2)?;
+        check("foam_liquid_fraction", self.foam_liquid_fraction, 0.0, 0.5)?;
         check(
             "velocity_limit_rad_s",
             self.velocity_limit_rad_s,

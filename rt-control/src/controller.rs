@@ -14,16 +14,23 @@
 //!   `e = target - predicted level` in cascade form: `e` asks for a bounded
 //!   level rate and the tilt goal moves until the measured rate matches,
 //!   within `[pour_min_tilt, max_tilt]`; it holds on stale data.
-//! - `HoldForFoam`: liquid + foam at the target while the liquid is below:
-//!   the tilt stops increasing (held where the shaper can stop); foam near
-//!   the capacity backs it off a few degrees (which stops the outflow);
-//!   foam below the target resumes `Pouring`.
+//! - `HoldForFoam`, also the wait-to-observe: at the target with a head
+//!   still seen, the can backs off until the outflow stops and waits (at
+//!   most `foam_settle_wait_ms`) for the head to come down, then finishes
+//!   or tops up once on what it then sees.
+//! - `HoldForFoam`: the foam top at the hold level (the target plus
+//!   `foam_headroom`, at most where foam nears the capacity; the paper's
+//!   rule, the target itself, with a headroom of 0) while the settled level
+//!   is below the target: the tilt stops increasing (held where the shaper
+//!   can stop); foam near the capacity backs it off a few degrees (which
+//!   stops the outflow); foam below the hold level resumes `Pouring`.
 //! - `Returning`: shaped move to upright; `Finished` when there.
 //!
 //! In every pouring stage (`InitialPour`, `Pouring`, `HoldForFoam`), each tick:
 //! the container missing for `container_lost_ms` -> `ContainerLost`; no valid
 //! estimate for `estimate_deadline_ms` -> `PerceptionTimeout`; predicted
-//! level + rate * lookahead at the target -> `Done` (`ContainerFull` when the
+//! settled level (the liquid plus the share of the foam that is liquid) +
+//! rate * lookahead at the target -> `Done` (`ContainerFull` when the
 //! capacity limit cut the target); at the largest tilt with no rise for
 //! `can_empty_timeout_ms` -> `CanEmpty`. Each of them returns the can upright.
 //!
@@ -187,6 +194,10 @@ pub struct Controller {
     last_backoff_ns: Option<u64>,
     /// (since, level) of the current stretch at the largest tilt.
     at_max_since: Option<(u64, f64)>,
+    /// Since when the can, backed off at the target, waits for a head.
+    settle_since_ns: Option<u64>,
+    /// This pour has waited for its head once (a top-up does not again).
+    settle_waited: bool,
     pour_start_ns: Option<u64>,
     pour_time_ms: f32,
     max_tilt_reached_rad: f64,
@@ -221,6 +232,8 @@ impl Controller {
             hold_goal_rad: 0.0,
             last_backoff_ns: None,
             at_max_since: None,
+            settle_since_ns: None,
+            settle_waited: false,
             pour_start_ns: None,
             pour_time_ms: 0.0,
             max_tilt_reached_rad: 0.0,
@@ -479,6 +492,8 @@ impl Controller {
                 self.pour_start_ns = Some(now);
                 self.law = PourLaw::new(self.config.initial_tilt_rad);
                 self.at_max_since = None;
+                self.settle_since_ns = None;
+                self.settle_waited = false;
                 self.set_stage(Stage::InitialPour, now);
             }
             return;
@@ -534,11 +549,47 @@ impl Controller {
         let fresh = self.fresh(now);
         let liquid = fit.liquid_at(now);
         let foam = fit.foam_top_at(now);
+        // Where the liquid will stand once the head has come down.
+        let settled = liquid + c.foam_liquid_fraction * (foam - liquid).max(0.0);
         let lookahead_s = c.stop_lookahead_ms as f64 * 1e-3;
+        // A head is seen when it is tall, or when perception saw foam too
+        // thin to see the liquid under it (it then reports both levels at
+        // the foam's top).
+        let thin_head = self
+            .last_valid
+            .is_some_and(|e| e.foam_seen() && e.foam_top_level <= e.liquid_level);
+        let head_seen = foam - liquid > c.head_seen || thin_head;
+        // Even a low head can bias the liquid read under it (the read then
+        // sinks as the head does): the wait ends when the head is all but
+        // gone and the liquid's read has stopped moving.
+        let foam_gone =
+            foam - liquid <= 0.25 * c.head_seen && fit.rate_per_s.abs() < HOLD_DONE_RATE_PER_S;
+        if let Some(since) = self.settle_since_ns {
+            // Backed off at the target, the outflow stopped: finish or top
+            // up once the head is gone or the wait is over.
+            let waited = now.saturating_sub(since) >= c.foam_settle_wait_ms * NS_PER_MS;
+            if !(fresh && (foam_gone || waited)) {
+                return self.hold_goal_rad;
+            }
+            self.settle_since_ns = None;
+            if settled >= self.target_level - HOLD_DONE_TOLERANCE {
+                self.end_pour(self.reached_outcome(), now);
+                return 0.0;
+            }
+            self.law = PourLaw::new(self.shaper.position_rad());
+            self.set_stage(Stage::Pouring, now);
+        }
         // A fit of one or two frames (just after a restart) does not end a pour.
         if fit.samples >= MIN_SAMPLES_TO_STOP
-            && liquid + fit.rate_per_s.max(0.0) * lookahead_s >= self.target_level
+            && settled + fit.rate_per_s.max(0.0) * lookahead_s >= self.target_level
         {
+            if fresh && head_seen && !self.settle_waited && c.foam_settle_wait_ms > 0 {
+                self.settle_since_ns = Some(now);
+                self.settle_waited = true;
+                self.hold_goal_rad = c.pour_min_tilt_rad.min(self.shaper.position_rad());
+                self.set_stage(Stage::HoldForFoam, now);
+                return self.hold_goal_rad;
+            }
             self.end_pour(self.reached_outcome(), now);
             return 0.0;
         }
@@ -547,22 +598,23 @@ impl Controller {
             return 0.0;
         }
 
+        let hold_level = self.foam_hold_level();
         match self.stage {
-            Stage::InitialPour | Stage::Pouring if fresh && foam >= self.target_level => {
+            Stage::InitialPour | Stage::Pouring if fresh && foam >= hold_level => {
                 self.hold_goal_rad = self.shaper.stopping_position_rad().min(self.goal_rad);
                 self.last_backoff_ns = None;
                 self.set_stage(Stage::HoldForFoam, now);
                 self.hold_goal_rad
             }
             Stage::InitialPour => c.initial_tilt_rad,
-            Stage::Pouring => self.pid(liquid, fit.rate_per_s, fresh, dt_s),
+            Stage::Pouring => self.pid(settled, foam, &fit, fresh, dt_s),
             // HoldForFoam: `pour` runs only in the three pouring stages.
             _ => {
                 // The liquid at the target within the paper's accuracy, its
                 // rise stopped: done, rather than hold for a head that
                 // drains for minutes (beer) to let a last few ml through.
                 if fresh
-                    && liquid >= self.target_level - HOLD_DONE_TOLERANCE
+                    && settled >= self.target_level - HOLD_DONE_TOLERANCE
                     && fit.rate_per_s.abs() < HOLD_DONE_RATE_PER_S
                 {
                     self.end_pour(self.reached_outcome(), now);
@@ -586,23 +638,36 @@ impl Controller {
                 // at the held tilt would hold forever.
                 let hysteresis = c
                     .foam_resume_hysteresis
-                    .min(0.5 * (self.target_level - liquid))
+                    .min(0.5 * (hold_level - liquid))
                     .max(0.0);
-                if fresh && foam < self.target_level - hysteresis {
+                if fresh && foam < hold_level - hysteresis {
                     self.law = PourLaw::new(self.hold_goal_rad);
                     self.set_stage(Stage::Pouring, now);
-                    return self.pid(liquid, fit.rate_per_s, fresh, dt_s);
+                    return self.pid(settled, foam, &fit, fresh, dt_s);
                 }
                 self.hold_goal_rad
             }
         }
     }
 
-    /// The pour law (a PID in cascade form, see `pour_law`).
-    fn pid(&mut self, liquid: f64, rate_per_s: f64, fresh: bool, dt_s: f64) -> f64 {
+    /// The foam top at which a pour holds: the target plus the headroom a
+    /// head may use, at most where foam near the capacity backs the can
+    /// off, never below the target.
+    fn foam_hold_level(&self) -> f64 {
         let c = self.config;
-        self.law
-            .update(&c, self.target_level - liquid, rate_per_s, fresh, dt_s)
+        (self.target_level + c.foam_headroom)
+            .min(c.capacity_level - c.foam_capacity_margin)
+            .max(self.target_level)
+    }
+
+    /// The pour law (a PID in cascade form, see `pour_law`): the settled
+    /// level toward the target and the foam top toward the hold level,
+    /// whichever is ahead.
+    fn pid(&mut self, settled: f64, foam: f64, fit: &LevelFit, fresh: bool, dt_s: f64) -> f64 {
+        let c = self.config;
+        let liquid = PourLaw::shortfall_per_s(&c, self.target_level - settled, fit.rate_per_s);
+        let head = PourLaw::shortfall_per_s(&c, self.foam_hold_level() - foam, fit.foam_rate_per_s);
+        self.law.advance(&c, liquid.min(head), fresh, dt_s)
     }
 
     /// At the largest tilt with no rise for the timeout.
@@ -780,29 +845,65 @@ mod tests {
         );
     }
 
+    /// Frame k is captured at k * 17 ms and arrives 30 ms later.
+    fn foam_frame(ms: u64, liquid: f32, foam: f32) -> LevelEstimate {
+        let k = (ms - 30) / 17;
+        let mut e = estimate(k + 1, k * 17 * MS, liquid);
+        e.foam_top_level = foam;
+        e
+    }
+
+    #[test]
+    fn foam_above_target_under_headroom_pours_on_works() {
+        // Liquid 0.5 under a head up to 0.66, target 0.6: the head fits in
+        // the glass and the settled level (0.516) is short: pour on.
+        let mut c = Controller::new(ControllerConfig::default()).unwrap();
+        let name = FixedName::new("beer").unwrap();
+        let request = PourRequest::pour(1, 0.6, name, name);
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, 0.5, 0.66)),
+            Some(request),
+        );
+        for ms in 31..500u64 {
+            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.5, 0.66)), None);
+            assert_ne!(c.stage(), Stage::HoldForFoam, "{ms} ms");
+        }
+        assert!(
+            matches!(c.stage(), Stage::InitialPour | Stage::Pouring),
+            "{:?}",
+            c.stage()
+        );
+    }
+
     #[test]
     fn foam_hold_with_liquid_near_target_resumes_works() {
-        // The liquid 0.5 % short of the target and not rising (the can has
-        // drained to its lip at the held tilt), the foam settled to just above
-        // it: the foam can never fall the full hysteresis (1 %) below the
-        // target, and the hold must still end.
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let name = FixedName::new("coke").unwrap();
-        // Frame k is captured at k * 17 ms and arrives 30 ms later.
-        let frame = |ms: u64, foam: f32| {
-            let k = (ms - 30) / 17;
-            let mut e = estimate(k + 1, k * 17 * MS, 0.595);
-            e.foam_top_level = foam;
-            e
+        // The paper's rule (no headroom). The liquid 0.5 % short of the
+        // target and not rising (the can has drained to its lip at the held
+        // tilt), the foam settled to just above it: the foam can never fall
+        // the full hysteresis (1 %) below the target, and the hold must
+        // still end.
+        let config = ControllerConfig {
+            foam_headroom: 0.0,
+            foam_liquid_fraction: 0.0,
+            ..ControllerConfig::default()
         };
+        let mut c = Controller::new(config).unwrap();
+        let name = FixedName::new("coke").unwrap();
         let request = PourRequest::pour(1, 0.6, name, name);
-        tick(&mut c, 30 * MS, Some(frame(30, 0.65)), Some(request));
-        tick(&mut c, 31 * MS, Some(frame(31, 0.65)), None);
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, 0.595, 0.65)),
+            Some(request),
+        );
+        tick(&mut c, 31 * MS, Some(foam_frame(31, 0.595, 0.65)), None);
         assert_eq!(c.stage(), Stage::HoldForFoam);
         let mut resumed_ms = None;
         for ms in 32..6_000u64 {
             let foam = if ms < 2_000 { 0.65 } else { 0.597 };
-            tick(&mut c, ms * MS, Some(frame(ms, foam)), None);
+            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.595, foam)), None);
             if c.stage() != Stage::HoldForFoam {
                 resumed_ms = Some(ms);
                 break;
@@ -815,30 +916,116 @@ mod tests {
     }
 
     #[test]
-    fn foam_hold_with_liquid_at_target_is_done_works() {
-        // The liquid 0.3 % short and not rising, under a head that drains
-        // for minutes: the pour ends as reached instead of holding.
+    fn foam_near_capacity_holds_then_resumes_works() {
+        // Target 0.8, liquid 0.7 under a head up to the capacity's margin
+        // (0.89): hold; the head sinks to 0.85: pour on.
         let mut c = Controller::new(ControllerConfig::default()).unwrap();
         let name = FixedName::new("beer").unwrap();
-        let frame = |ms: u64| {
-            let k = (ms - 30) / 17;
-            let mut e = estimate(k + 1, k * 17 * MS, 0.597);
-            e.foam_top_level = 0.66;
-            e
-        };
+        let request = PourRequest::pour(1, 0.8, name, name);
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, 0.7, 0.9)),
+            Some(request),
+        );
+        tick(&mut c, 31 * MS, Some(foam_frame(31, 0.7, 0.9)), None);
+        assert_eq!(c.stage(), Stage::HoldForFoam);
+        let mut resumed_ms = None;
+        for ms in 32..4_000u64 {
+            let foam = if ms < 1_000 { 0.9 } else { 0.85 };
+            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.7, foam)), None);
+            if c.stage() != Stage::HoldForFoam {
+                resumed_ms = Some(ms);
+                break;
+            }
+        }
+        assert_eq!(c.stage(), Stage::Pouring);
+        let resumed_ms = resumed_ms.unwrap();
+        assert!((1_000..1_400).contains(&resumed_ms), "{resumed_ms}");
+    }
+
+    #[test]
+    fn foam_settled_level_at_target_is_done_works() {
+        // The liquid 0.4 % short under a head of 6 % that does not come
+        // down (beer): a tenth of the head is liquid, so the glass is at the
+        // target. The can waits, backed off, for the head, and finishes on
+        // the settled level once the wait is over.
+        let config = ControllerConfig::default();
+        let mut c = Controller::new(config).unwrap();
+        let name = FixedName::new("beer").unwrap();
         let request = PourRequest::pour(1, 0.6, name, name);
-        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, 0.596, 0.656)),
+            Some(request),
+        );
         let mut done_ms = None;
-        for ms in 31..3_000u64 {
-            tick(&mut c, ms * MS, Some(frame(ms)), None);
+        for ms in 31..12_000u64 {
+            let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
             if c.outcome() == Outcome::Done {
                 done_ms = Some(ms);
                 break;
             }
+            if ms > 100 {
+                assert_eq!(c.stage(), Stage::HoldForFoam, "{ms} ms");
+                assert!(out.status.tilt_goal_rad as f64 <= config.pour_min_tilt_rad + 1e-6);
+            }
         }
-        let done_ms = done_ms.expect("the hold ends");
-        assert!(done_ms < 1_000, "{done_ms}");
-        assert_ne!(c.stage(), Stage::Pouring);
+        let done_ms = done_ms.expect("the pour ends");
+        let wait_ms = config.foam_settle_wait_ms;
+        assert!((wait_ms..wait_ms + 500).contains(&done_ms), "{done_ms}");
+    }
+
+    #[test]
+    fn foam_settles_short_of_target_tops_up_works() {
+        // At the target under a 6 % head that then collapses, leaving the
+        // liquid 1 % short: the can tops up.
+        let mut c = Controller::new(ControllerConfig::default()).unwrap();
+        let name = FixedName::new("coke").unwrap();
+        let request = PourRequest::pour(1, 0.6, name, name);
+        let frame = |ms: u64| {
+            if ms < 2_000 {
+                foam_frame(ms, 0.596, 0.656)
+            } else {
+                foam_frame(ms, 0.59, 0.59)
+            }
+        };
+        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+        let mut resumed_ms = None;
+        for ms in 31..6_000u64 {
+            tick(&mut c, ms * MS, Some(frame(ms)), None);
+            if ms > 100 && c.stage() == Stage::Pouring {
+                resumed_ms = Some(ms);
+                break;
+            }
+        }
+        let resumed_ms = resumed_ms.expect("tops up");
+        assert!((2_000..2_500).contains(&resumed_ms), "{resumed_ms}");
+        assert_eq!(c.outcome(), Outcome::Pending);
+    }
+
+    #[test]
+    fn foam_without_liquid_share_is_not_done_works() {
+        // The same glass with no liquid counted in the head: 0.4 % short,
+        // not done at once.
+        let config = ControllerConfig {
+            foam_liquid_fraction: 0.0,
+            ..ControllerConfig::default()
+        };
+        let mut c = Controller::new(config).unwrap();
+        let name = FixedName::new("beer").unwrap();
+        let request = PourRequest::pour(1, 0.6, name, name);
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, 0.596, 0.656)),
+            Some(request),
+        );
+        for ms in 31..200u64 {
+            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
+        }
+        assert_eq!(c.outcome(), Outcome::Pending);
     }
 
     #[test]

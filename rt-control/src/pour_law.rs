@@ -8,6 +8,12 @@
 //! error. Unrolled, that is a PID on the level error: the tilt's integral of
 //! the rate error is a proportional term on the level, and the integral of
 //! the asked-for rate is the integral term; the bounds are its anti-windup.
+//!
+//! Under a head, the foam top has a limit of its own (where the pour must
+//! hold for it) and rises faster than the liquid: each level asks for its
+//! rate, and the one furthest ahead of what it asked for sets the goal's
+//! speed (the smaller shortfall), so the foam top slows toward its limit
+//! as the liquid does toward the target.
 
 use crate::ControllerConfig;
 
@@ -33,6 +39,13 @@ impl PourLaw {
         (config.approach_gain_per_s * error).clamp(config.rate_min_per_s, config.rate_max_per_s)
     }
 
+    /// How much faster than measured a level should rise, fraction/s: the
+    /// rate asked for at `error` (goal - level) less the measured
+    /// `rate_per_s`.
+    pub fn shortfall_per_s(config: &ControllerConfig, error: f64, rate_per_s: f64) -> f64 {
+        Self::asked_rate_per_s(config, error) - rate_per_s
+    }
+
     /// Advances the goal by `dt_s` given the level error (target - level,
     /// fraction) and the measured level rate (fraction/s). On stale data
     /// (`fresh` false) the goal holds: it never moves toward pouring then.
@@ -44,9 +57,22 @@ impl PourLaw {
         fresh: bool,
         dt_s: f64,
     ) -> f64 {
+        let shortfall = Self::shortfall_per_s(config, error, rate_per_s);
+        self.advance(config, shortfall, fresh, dt_s)
+    }
+
+    /// Advances the goal by `dt_s` for a rate shortfall (fraction/s; the
+    /// smallest over the levels that must each approach their own limit,
+    /// see [`PourLaw::shortfall_per_s`]). On stale data the goal holds.
+    pub fn advance(
+        &mut self,
+        config: &ControllerConfig,
+        shortfall_per_s: f64,
+        fresh: bool,
+        dt_s: f64,
+    ) -> f64 {
         if fresh {
-            let asked = Self::asked_rate_per_s(config, error);
-            let speed = (config.tilt_rate_gain_rad * (asked - rate_per_s)).clamp(
+            let speed = (config.tilt_rate_gain_rad * shortfall_per_s).clamp(
                 -config.tilt_goal_speed_max_rad_s,
                 config.tilt_goal_speed_max_rad_s,
             );

@@ -60,6 +60,11 @@ fn step_never_allocates_works() {
         &Scenario {
             foam_gain_s: 4.0,
             duration_ns: 60_000 * MS,
+            // Holds for foam at the target, so that every pouring stage runs.
+            config: rt_control::ControllerConfig {
+                foam_headroom: 0.0,
+                ..rt_control::ControllerConfig::default()
+            },
             ..Scenario::default()
         },
         |controller, inputs, outputs| {

@@ -201,12 +201,23 @@ fn pour_frame_gaps_never_raise_the_goal_works() {
     assert!((run.final_level - 0.6).abs() < 0.01, "{}", run.final_level);
 }
 
+/// The paper's rule: hold as soon as the foam top reaches the target (no
+/// headroom). The plant's foam holds no liquid.
+fn paper_hold() -> ControllerConfig {
+    ControllerConfig {
+        foam_headroom: 0.0,
+        foam_liquid_fraction: 0.0,
+        ..ControllerConfig::default()
+    }
+}
+
 #[test]
 fn pour_foam_above_target_holds_then_done_works() {
     let run = run(&Scenario {
         target: 0.6,
         foam_gain_s: 4.0,
         foam_tau_s: 2.0,
+        config: paper_hold(),
         ..Scenario::default()
     });
     let stages = run.stages();
@@ -226,11 +237,12 @@ fn pour_foam_above_target_holds_then_done_works() {
 
 #[test]
 fn pour_heavy_foam_backs_off_below_the_rim_works() {
-    let config = ControllerConfig::default();
+    let config = paper_hold();
     let run = run(&Scenario {
         target: 0.6,
         foam_gain_s: 8.0,
         foam_tau_s: 1.0,
+        config,
         ..Scenario::default()
     });
     assert_eq!(run.outcome(), Outcome::Done, "{:?}", run.stages());
@@ -262,6 +274,32 @@ fn pour_heavy_foam_backs_off_below_the_rim_works() {
 }
 
 #[test]
+fn pour_heavy_foam_slows_under_the_hold_level_works() {
+    // With the default headroom the foam top has its own limit in the pour
+    // law: the pour slows as the head nears it and never has to hold.
+    let config = ControllerConfig {
+        foam_liquid_fraction: 0.0,
+        ..ControllerConfig::default()
+    };
+    let run = run(&Scenario {
+        target: 0.6,
+        foam_gain_s: 8.0,
+        foam_tau_s: 1.0,
+        config,
+        ..Scenario::default()
+    });
+    assert_eq!(run.outcome(), Outcome::Done, "{:?}", run.stages());
+    assert!((run.final_level - 0.6).abs() < 0.01, "{}", run.final_level);
+    let hold_level = config.capacity_level - config.foam_capacity_margin;
+    assert!(
+        run.max_foam_top <= hold_level + 0.02,
+        "foam top {} over the hold level {hold_level}",
+        run.max_foam_top
+    );
+    assert_setpoints_within_limits(&run);
+}
+
+#[test]
 fn pour_foam_settles_and_pouring_resumes_works() {
     // A burst of foam at the start of the pour, which then settles.
     let run = run(&Scenario {
@@ -269,6 +307,7 @@ fn pour_foam_settles_and_pouring_resumes_works() {
         foam_gain_s: 8.0,
         foam_tau_s: 1.0,
         foam_until_ns: 3_500 * MS,
+        config: paper_hold(),
         ..Scenario::default()
     });
     assert_eq!(

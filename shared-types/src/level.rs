@@ -65,4 +65,10 @@ impl LevelEstimate {
     pub fn level_valid(&self) -> bool {
         self.flags & Self::FLAG_LEVEL_VALID != 0
     }
+
+    /// True when foam was seen on the liquid (a thin head may show as
+    /// `foam_top_level == liquid_level`: the liquid under it is not seen).
+    pub fn foam_seen(&self) -> bool {
+        self.flags & Self::FLAG_FOAM_SEEN != 0
+    }
 }
