@@ -78,8 +78,9 @@ struct SimArgs {
     /// Shared-memory namespace; two cells need different ones.
     #[arg(long, default_value = "pour")]
     instance: String,
-    /// Give up (abort, can upright) after this much sim time, s.
-    #[arg(long, default_value_t = 240.0)]
+    /// Give up (abort, can upright) after this much sim time, s (a beer
+    /// under a long-lived head takes up to four minutes).
+    #[arg(long, default_value_t = 480.0)]
     max_sim_s: f64,
     /// Sim time to wait after the can is upright before reading the scale, s.
     #[arg(long, default_value_t = 3.0)]

@@ -16,10 +16,22 @@ fn main() {
     let drink = Drink::load(args.get(2).map_or("coke", String::as_str)).expect("drink");
     let level: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(0.5);
     let out = args.get(4).map_or("still.png", String::as_str);
+    // STILL_CAMERA (1) and STILL_SEED (0, nominal) pick the camera.
+    let camera_name = std::env::var("STILL_CAMERA").unwrap_or_else(|_| "1".to_owned());
+    let camera_seed: u64 = std::env::var("STILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    let camera = CameraConfig::load(&camera_name)
+        .expect("camera")
+        .perturbed(camera_seed);
     let mut renderer = Renderer::new(
-        &CameraConfig::default(),
+        &camera,
         Some(&container_look(&container)),
-        1,
+        std::env::var("STILL_NOISE_SEED")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(1),
     );
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let (w, h) = renderer.size();
@@ -44,11 +56,12 @@ fn main() {
     renderer.render(&scene, &mut frame);
     let e = estimator.estimate(&Rgb8::new(w, h, &frame).expect("size"), 10, 0);
     println!(
-        "truth {level:.3} seen {:.3} foam {:.3} valid {} transparent {}",
+        "truth {level:.3} seen {:.3} foam {:.3} valid {} transparent {} foam seen {}",
         e.liquid_level,
         e.foam_top_level,
         e.level_valid(),
-        e.container_transparent
+        e.container_transparent,
+        e.foam_seen()
     );
     image::save_buffer(
         out,

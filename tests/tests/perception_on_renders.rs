@@ -18,9 +18,13 @@ const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
 /// longer than the drift's slowest period.
 const FRAMES_BETWEEN: u64 = 45;
 
+fn look(name: &str) -> ContainerLook {
+    let container = Container::load(name).unwrap().unwrap();
+    container_look(&container)
+}
+
 fn cup() -> ContainerLook {
-    let cup = Container::load("cup").unwrap().unwrap();
-    container_look(&cup)
+    look("cup")
 }
 
 fn scene(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> Scene {
@@ -43,11 +47,22 @@ struct Worst {
     foam: f32,
 }
 
-/// One camera, one drink, a foam layer of `foam_mm` on every level.
+/// One camera, one drink, a foam layer of `foam_mm` on every level, in
+/// the cup.
 fn sweep(camera: &CameraConfig, drink: &Drink, foam_mm: f64) -> Worst {
-    let look = cup();
+    sweep_in(&cup(), 5..=16, camera, drink, foam_mm)
+}
+
+/// As [`sweep`], in `look`, at levels `twentieths` of its height.
+fn sweep_in(
+    look: &ContainerLook,
+    twentieths: std::ops::RangeInclusive<u64>,
+    camera: &CameraConfig,
+    drink: &Drink,
+    foam_mm: f64,
+) -> Worst {
     let height_m = look.height_m();
-    let mut renderer = Renderer::new(camera, Some(&look), 3);
+    let mut renderer = Renderer::new(camera, Some(look), 3);
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let mut estimator = Estimator::new();
     let (w, h) = renderer.size();
@@ -56,7 +71,7 @@ fn sweep(camera: &CameraConfig, drink: &Drink, foam_mm: f64) -> Worst {
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
     }
     let mut worst = Worst::default();
-    for k in 5..=16u64 {
+    for k in twentieths {
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
@@ -172,8 +187,10 @@ fn perception_water_works() {
 #[test]
 #[ignore]
 fn perception_diagnose_container() {
-    let look = cup();
+    let var = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_owned());
+    let look = look(&var("DIAG_CONTAINER", "cup"));
     let r_in = look.radius_m(0.0);
+    let r_rim = look.radius_m(look.height_m());
     let rim = look.height_m();
     for &name in CameraConfig::list() {
         for seed in CAMERA_SEEDS {
@@ -203,10 +220,10 @@ fn perception_diagnose_container() {
             };
             eprintln!(
                 "camera {name} seed {seed}: truth rim {:.1}..{:.1} bottom {:.1}..{:.1} walls {:.1} {:.1} exposure {:.3} noise {:.2}",
-                row(r_in, rim),
-                row(-r_in, rim),
-                row(r_in, 0.0),
-                row(-r_in, 0.0),
+                row(r_rim + 0.0015, rim),
+                row(-r_rim - 0.0015, rim),
+                row(r_in + 0.0015, 0.0),
+                row(-r_in - 0.0015, 0.0),
                 side(1.0),
                 side(-1.0),
                 camera.light.exposure.nominal,
@@ -214,14 +231,15 @@ fn perception_diagnose_container() {
             );
             match estimator.view() {
                 Some(v) => eprintln!(
-                    "    seen rim {:.1}..{:.1} bottom {:.1}..{:.1} walls {:.1} {:.1} transparent {}",
+                    "    seen rim {:.1}..{:.1} bottom {:.1}..{:.1} walls {:.1} {:.1} transparent {} profile {:?}",
                     v.rim_row_px - v.rim_half_minor_px,
                     v.rim_row_px + v.rim_half_minor_px,
                     v.bottom_row_px - v.bottom_half_minor_px,
                     v.bottom_row_px + v.bottom_half_minor_px,
                     v.left_px,
                     v.right_px,
-                    v.transparent
+                    v.transparent,
+                    v.profile
                 ),
                 None => eprintln!(
                     "    no container; walls {:?}",
@@ -242,12 +260,19 @@ fn perception_diagnose_container() {
 #[ignore]
 fn perception_diagnose_levels() {
     let var = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_owned());
-    let camera = CameraConfig::load(&var("DIAG_CAMERA", "1"))
+    let mut camera = CameraConfig::load(&var("DIAG_CAMERA", "1"))
         .unwrap()
         .perturbed(var("DIAG_SEED", "0").parse().unwrap());
+    // DIAG_ROLL_DEG and DIAG_YAW_RAD turn the camera further.
+    camera.pose.roll_deg += var("DIAG_ROLL_DEG", "0").parse::<f64>().unwrap();
+    let yaw: f64 = var("DIAG_YAW_RAD", "0").parse().unwrap();
+    let (p, a) = (camera.pose.position_m, camera.pose.look_at_m);
+    let (dx, dy) = (a[0] - p[0], a[1] - p[1]);
+    camera.pose.look_at_m[0] = p[0] + dx * yaw.cos() - dy * yaw.sin();
+    camera.pose.look_at_m[1] = p[1] + dx * yaw.sin() + dy * yaw.cos();
     let drink = Drink::load(&var("DIAG_DRINK", "coke")).unwrap();
     let foam_mm: f64 = var("DIAG_FOAM_MM", "0").parse().unwrap();
-    let look = cup();
+    let look = look(&var("DIAG_CONTAINER", "cup"));
     let height_m = look.height_m();
     let mut renderer = Renderer::new(&camera, Some(&look), 3);
     let (w, h) = renderer.size();
@@ -266,12 +291,22 @@ fn perception_diagnose_levels() {
         *r = ((s + 2) / 4) as u8;
     }
     let reference = Rgb8::new(w, h, &reference).unwrap();
-    let view = perception::find_container(&reference, &mut Default::default()).unwrap();
     let intrinsics = perception::Intrinsics::d435(w, h);
-    eprintln!("view {view:?} pitch {:?}", view.pitch_rad(&intrinsics));
+    let view =
+        perception::find_container(&reference, &intrinsics, &mut Default::default()).unwrap();
+    let pose = &camera.pose;
+    let d = [0, 1, 2].map(|i| pose.look_at_m[i] - pose.position_m[i]);
+    eprintln!(
+        "view {view:?} pitch {:?} (true {:.4}, camera at {:?}, roll {:.2} deg, yaw {:.4})",
+        view.pitch_rad(&intrinsics),
+        (-d[2]).atan2(d[0].hypot(d[1])),
+        pose.position_m,
+        pose.roll_deg,
+        d[0].atan2(d[1]),
+    );
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let mut scratch = Default::default();
-    for k in 5..=16u64 {
+    for k in 3..=16u64 {
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
@@ -293,7 +328,7 @@ fn perception_diagnose_levels() {
             &mut scratch,
         );
         eprintln!(
-            "k {k}: truth {:.3}/{:.3} back row {:.1} front {:.1} | seen {:.3}/{:.3} top edge {:.1} gain {:.3} (render {:.3}) | truth row as fraction {:.3}",
+            "k {k}: truth {:.3}/{:.3} back row {:.1} front {:.1} | seen {:.3}/{:.3} top edge {:.1} gain {:.3} (render {:.3}) | truth row as fraction {:.3} front {:.3}",
             truth.liquid_level,
             truth.foam_top_level,
             truth.foam_back_px.1,
@@ -304,6 +339,88 @@ fn perception_diagnose_levels() {
             levels.gain,
             renderer.last_gain() / renderer.exposure_at(3),
             view.fraction_of_edge(truth.foam_back_px.1 as f32, true, &intrinsics),
+            view.fraction_of_edge(truth.liquid_front_px.1 as f32, false, &intrinsics),
         );
     }
+}
+
+/// The bowl (coke 30-40 % is what the paper poured into it), seen by
+/// camera 1, nominal and under the perturbation seeds, at 15-60 % of its
+/// height, without foam and under a thin head.
+#[test]
+fn perception_coke_in_bowl_works() {
+    let bowl = look("bowl");
+    let drink = Drink::load("coke").unwrap();
+    for foam_mm in [0.0, 3.0] {
+        let mut worst = Worst::default();
+        for seed in CAMERA_SEEDS {
+            let camera = CameraConfig::load("1").unwrap().perturbed(seed);
+            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm);
+            eprintln!(
+                "bowl camera 1 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
+                w.liquid, w.foam
+            );
+            worst.liquid = worst.liquid.max(w.liquid);
+            worst.foam = worst.foam.max(w.foam);
+        }
+        // Under a head, seen from above the bowl's shallow front, the liquid
+        // reads up to about 0.05 high (the thin foam's edge lets the liquid
+        // show through above its true level); the controller waits for the
+        // head to go before it trusts the liquid (rt-control's
+        // wait-to-observe), so only the foam top is held to account there.
+        if foam_mm == 0.0 {
+            assert!(worst.liquid < 0.015, "worst liquid error {}", worst.liquid);
+        }
+        assert!(
+            worst.foam < 0.02,
+            "foam {foam_mm} mm: worst foam error {}",
+            worst.foam
+        );
+    }
+}
+
+/// A frame or two without the container (noise, a hand) keeps the
+/// reference: the level is valid again as soon as the cup shows. Gone for
+/// longer, the cup is another scene and needs a new reference.
+#[test]
+fn perception_keeps_reference_over_a_missed_frame_works() {
+    let look = cup();
+    let drink = Drink::load("coke").unwrap();
+    let camera = CameraConfig::load("1").unwrap();
+    let mut renderer = Renderer::new(&camera, Some(&look), 3);
+    let mut frame = vec![0u8; renderer.frame_bytes()];
+    let (w, h) = renderer.size();
+    let mut estimator = Estimator::new();
+    let mut seq = 0;
+    let mut show = |renderer: &mut Renderer, estimator: &mut Estimator, scene: &Scene| {
+        renderer.render(scene, &mut frame);
+        seq += 1;
+        estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0)
+    };
+    let level_m = 0.5 * look.height_m();
+    let filled = scene(&drink, level_m, level_m, None);
+    let gone = Scene {
+        container_present: false,
+        ..filled
+    };
+    for _ in 0..6 {
+        show(
+            &mut renderer,
+            &mut estimator,
+            &scene(&drink, 0.0, 0.0, None),
+        );
+    }
+    assert!(show(&mut renderer, &mut estimator, &filled).level_valid());
+    for _ in 0..2 {
+        let e = show(&mut renderer, &mut estimator, &gone);
+        assert!(!e.container_present && !e.level_valid(), "{e:?}");
+    }
+    let back = show(&mut renderer, &mut estimator, &filled);
+    assert!(back.level_valid(), "{back:?}");
+    assert!((back.liquid_level - 0.5).abs() < 0.02, "{back:?}");
+    for _ in 0..20 {
+        show(&mut renderer, &mut estimator, &gone);
+    }
+    let after = show(&mut renderer, &mut estimator, &filled);
+    assert!(after.container_present && !after.level_valid(), "{after:?}");
 }

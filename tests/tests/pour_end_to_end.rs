@@ -8,17 +8,26 @@ use tests::cell::{instance, pour_sim, summary};
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn pour_works(drink: &str, target: u32) {
+    pour_in_works(drink, "cup", target, 0);
+}
+
+/// A pour into `container`, under perturbation seed `perturb` (0: nominal).
+fn pour_in_works(drink: &str, container: &str, target: u32, perturb: u32) {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let name = instance(&format!("{drink}-{target}"));
+    let name = instance(&format!("{drink}-{container}-{target}"));
     let output = pour_sim(
         &name,
         &[
             "--drink",
             drink,
+            "--container",
+            container,
             "--target",
             &target.to_string(),
             "--seed",
             "3",
+            "--perturb",
+            &perturb.to_string(),
         ],
     );
     let s = summary(&output);
@@ -66,6 +75,20 @@ fn pour_coke_60_works() {
 #[test]
 fn pour_coke_80_works() {
     pour_works("coke", 80);
+}
+
+/// The bowl: a shallow level, read from above (the profile from the
+/// silhouette), under a thin head the controller waits out.
+#[test]
+fn pour_coke_bowl_35_works() {
+    pour_in_works("coke", "bowl", 35, 2);
+}
+
+/// Beer: the pour ends on the settled level (liquid plus the head's
+/// liquid), which the scale weighs.
+#[test]
+fn pour_beer_40_works() {
+    pour_in_works("beer", "cup", 40, 2);
 }
 
 #[test]

@@ -36,12 +36,8 @@ fn scenario_no_cup_then_cup_works() {
 
 #[test]
 fn scenario_mug_then_glass_works() {
-    // Perception now reports the mug as no container rather than an opaque
-    // one (see the issue note); either way it must be refused.
-    pours_after_a_prompt(
-        "mug-then-glass",
-        &["not transparent", "no container in view"],
-    );
+    // The mug is seen, and refused as opaque.
+    pours_after_a_prompt("mug-then-glass", &["not transparent"]);
 }
 
 #[test]
