@@ -877,6 +877,36 @@ mod tests {
         );
     }
 
+    /// A pour at `target` whose frames show the liquid at `liquid` under
+    /// foam at `foam_high`, then at `foam_low` from `switch_ms` on: it must
+    /// hold at once; returns when it went back to `Pouring`.
+    fn hold_then_resume_ms(
+        config: ControllerConfig,
+        target: f32,
+        liquid: f32,
+        (foam_high, foam_low): (f32, f32),
+        switch_ms: u64,
+    ) -> u64 {
+        let mut c = Controller::new(config).unwrap();
+        let name = FixedName::new("coke").unwrap();
+        let request = PourRequest::pour(1, target, name, name);
+        let frame = |ms: u64| {
+            let foam = if ms < switch_ms { foam_high } else { foam_low };
+            foam_frame(ms, liquid, foam)
+        };
+        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+        tick(&mut c, 31 * MS, Some(frame(31)), None);
+        assert_eq!(c.stage(), Stage::HoldForFoam);
+        for ms in 32..switch_ms + 4_000 {
+            tick(&mut c, ms * MS, Some(frame(ms)), None);
+            if c.stage() != Stage::HoldForFoam {
+                assert_eq!(c.stage(), Stage::Pouring);
+                return ms;
+            }
+        }
+        panic!("still holding");
+    }
+
     #[test]
     fn foam_hold_with_liquid_near_target_resumes_works() {
         // The paper's rule (no headroom). The liquid 0.5 % short of the
@@ -889,29 +919,8 @@ mod tests {
             foam_liquid_fraction: 0.0,
             ..ControllerConfig::default()
         };
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("coke").unwrap();
-        let request = PourRequest::pour(1, 0.6, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, 0.595, 0.65)),
-            Some(request),
-        );
-        tick(&mut c, 31 * MS, Some(foam_frame(31, 0.595, 0.65)), None);
-        assert_eq!(c.stage(), Stage::HoldForFoam);
-        let mut resumed_ms = None;
-        for ms in 32..6_000u64 {
-            let foam = if ms < 2_000 { 0.65 } else { 0.597 };
-            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.595, foam)), None);
-            if c.stage() != Stage::HoldForFoam {
-                resumed_ms = Some(ms);
-                break;
-            }
-        }
-        assert_eq!(c.stage(), Stage::Pouring);
+        let resumed_ms = hold_then_resume_ms(config, 0.6, 0.595, (0.65, 0.597), 2_000);
         // Once the foam fit has settled (one 300 ms window after the change).
-        let resumed_ms = resumed_ms.unwrap();
         assert!((2_000..2_400).contains(&resumed_ms), "{resumed_ms}");
     }
 
@@ -919,28 +928,8 @@ mod tests {
     fn foam_near_capacity_holds_then_resumes_works() {
         // Target 0.8, liquid 0.7 under a head up to the capacity's margin
         // (0.89): hold; the head sinks to 0.85: pour on.
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let name = FixedName::new("beer").unwrap();
-        let request = PourRequest::pour(1, 0.8, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, 0.7, 0.9)),
-            Some(request),
-        );
-        tick(&mut c, 31 * MS, Some(foam_frame(31, 0.7, 0.9)), None);
-        assert_eq!(c.stage(), Stage::HoldForFoam);
-        let mut resumed_ms = None;
-        for ms in 32..4_000u64 {
-            let foam = if ms < 1_000 { 0.9 } else { 0.85 };
-            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.7, foam)), None);
-            if c.stage() != Stage::HoldForFoam {
-                resumed_ms = Some(ms);
-                break;
-            }
-        }
-        assert_eq!(c.stage(), Stage::Pouring);
-        let resumed_ms = resumed_ms.unwrap();
+        let config = ControllerConfig::default();
+        let resumed_ms = hold_then_resume_ms(config, 0.8, 0.7, (0.9, 0.85), 1_000);
         assert!((1_000..1_400).contains(&resumed_ms), "{resumed_ms}");
     }
 

@@ -235,16 +235,21 @@ fn pour_foam_above_target_holds_then_done_works() {
     assert_setpoints_within_limits(&run);
 }
 
-#[test]
-fn pour_heavy_foam_backs_off_below_the_rim_works() {
-    let config = paper_hold();
-    let run = run(&Scenario {
+/// A pour to 0.6 that foams heavily and briefly.
+fn heavy_foam_run(config: ControllerConfig) -> Run {
+    run(&Scenario {
         target: 0.6,
         foam_gain_s: 8.0,
         foam_tau_s: 1.0,
         config,
         ..Scenario::default()
-    });
+    })
+}
+
+#[test]
+fn pour_heavy_foam_backs_off_below_the_rim_works() {
+    let config = paper_hold();
+    let run = heavy_foam_run(config);
     assert_eq!(run.outcome(), Outcome::Done, "{:?}", run.stages());
     assert!((run.final_level - 0.6).abs() < 0.01, "{}", run.final_level);
     assert!(run.max_level <= config.capacity_level);
@@ -281,13 +286,7 @@ fn pour_heavy_foam_slows_under_the_hold_level_works() {
         foam_liquid_fraction: 0.0,
         ..ControllerConfig::default()
     };
-    let run = run(&Scenario {
-        target: 0.6,
-        foam_gain_s: 8.0,
-        foam_tau_s: 1.0,
-        config,
-        ..Scenario::default()
-    });
+    let run = heavy_foam_run(config);
     assert_eq!(run.outcome(), Outcome::Done, "{:?}", run.stages());
     assert!((run.final_level - 0.6).abs() < 0.01, "{}", run.final_level);
     let hold_level = config.capacity_level - config.foam_capacity_margin;
