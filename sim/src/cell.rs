@@ -66,6 +66,11 @@ pub fn container_look(container: &Container) -> ContainerLook {
         wall_m: container.wall_thickness_m(),
         transparent: container.transparent(),
         body_rgb: container.tint_rgb(),
+        graduations_z_m: container
+            .graduations_ml()
+            .iter()
+            .map(|&ml| container.height_m_at_volume(ml))
+            .collect(),
     }
 }
 

@@ -38,6 +38,9 @@ pub struct ContainerLook {
     pub transparent: bool,
     /// Colour of an opaque body, RGB.
     pub body_rgb: [u8; 3],
+    /// Heights of the graduation marks printed on the outside, m (a
+    /// measuring cup's scale; empty for a plain glass).
+    pub graduations_z_m: Vec<f64>,
 }
 
 impl ContainerLook {
@@ -173,6 +176,9 @@ const REFRACTION_FULL_M: f32 = 0.004;
 const SURFACE_R0: f32 = 0.02;
 /// Foam is nearly opaque: light through this much foam drops to 1/e.
 const FOAM_EXTINCTION_M: f64 = 0.0015;
+/// Ink of a measuring cup's printed graduations, RGB (*estimate*: a red
+/// scale, as on the common glass jugs).
+const GRADUATION_RGB: [f32; 3] = [150.0, 40.0, 35.0];
 /// Speed of the jet where it leaves the lip, m/s (*estimate*: the head over
 /// a can's lip is a few mm to a few cm).
 const STREAM_EXIT_SPEED_M_S: f64 = 0.4;
@@ -410,19 +416,17 @@ impl Renderer {
             // of the line (the points overlap).
             let mut coverage = vec![[0.0f32; 2]; layer_len];
             for (z_m, rgb, strength) in lines.into_iter().take(drawn) {
-                let circle = Circle { z_m, strength };
+                let circle = Circle {
+                    z_m,
+                    radius_m: look.radius_m(z_m) + look.wall_m * 0.5,
+                    azimuth_rad: 0.0..std::f64::consts::TAU,
+                    strength,
+                };
                 coverage.fill([0.0; 2]);
-                draw_circle(
-                    &camera,
-                    look,
-                    &circle,
-                    width,
-                    height,
-                    |index, a, in_front| {
-                        let slot = &mut coverage[index][usize::from(in_front)];
-                        *slot = slot.max(a);
-                    },
-                );
+                draw_circle(&camera, &circle, width, height, |index, a, in_front| {
+                    let slot = &mut coverage[index][usize::from(in_front)];
+                    *slot = slot.max(a);
+                });
                 for (index, &[a_far, a_near]) in coverage.iter().enumerate() {
                     for (a, layer) in [(a_far, &mut far), (a_near, &mut near)] {
                         if a <= 0.0 {
@@ -438,6 +442,29 @@ impl Renderer {
                         base_seen[index] = Seen::Container as u8;
                     }
                 }
+            }
+            // The graduation marks, printed on the outside to the camera's
+            // side of the front (clear of the middle of the view): short
+            // arcs, every other one longer, in front of everything.
+            let toward = camera.pos[1].atan2(camera.pos[0]);
+            for (k, &z_m) in look.graduations_z_m.iter().enumerate() {
+                let length_rad = if k % 2 == 1 { 0.40 } else { 0.25 };
+                let mark = Circle {
+                    z_m,
+                    radius_m: look.radius_m(z_m) + look.wall_m,
+                    azimuth_rad: toward + 0.55..toward + 0.55 + length_rad,
+                    strength: 0.8,
+                };
+                draw_circle(&camera, &mark, width, height, |index, a, _| {
+                    let px = &mut near[index];
+                    for c in 0..3 {
+                        px[c] = GRADUATION_RGB[c] * a + px[c] * (1.0 - a);
+                    }
+                    px[3] = a + px[3] * (1.0 - a);
+                    if a > 0.15 {
+                        base_seen[index] = Seen::Container as u8;
+                    }
+                });
             }
             // The far halves are part of what is seen through the contents,
             // straight or through the liquid lens alike.
@@ -1179,6 +1206,9 @@ fn glass_view(look: &ContainerLook, o: [f64; 3], d: [f64; 3]) -> Glass {
 /// highlight or the base's ring): its height and strength.
 struct Circle {
     z_m: f64,
+    radius_m: f64,
+    /// Azimuths drawn, rad (the whole round: `0.0..TAU`).
+    azimuth_rad: std::ops::Range<f64>,
     strength: f32,
 }
 
@@ -1187,16 +1217,17 @@ struct Circle {
 /// nearer the camera than the container's axis.
 fn draw_circle(
     camera: &Camera,
-    look: &ContainerLook,
     circle: &Circle,
     width: usize,
     height: usize,
     mut paint: impl FnMut(usize, f32, bool),
 ) {
-    let r = look.radius_m(circle.z_m) + look.wall_m * 0.5;
-    const POINTS: usize = 2048;
-    for k in 0..POINTS {
-        let phi = k as f64 / POINTS as f64 * std::f64::consts::TAU;
+    let r = circle.radius_m;
+    let span = circle.azimuth_rad.end - circle.azimuth_rad.start;
+    // About as dense as 2048 points on the whole round.
+    let points = ((2048.0 * span / std::f64::consts::TAU).ceil() as usize).max(2);
+    for k in 0..points {
+        let phi = circle.azimuth_rad.start + k as f64 / points as f64 * span;
         let (x, y) = (r * phi.cos(), r * phi.sin());
         let in_front = x * camera.pos[0] + y * camera.pos[1] > 0.0;
         let Some((u, v)) = camera.project([x, y, circle.z_m]) else {
@@ -1231,6 +1262,7 @@ mod tests {
             wall_m: 0.0015,
             transparent: true,
             body_rgb: [0, 0, 0],
+            graduations_z_m: Vec::new(),
         }
     }
 
@@ -1509,6 +1541,36 @@ mod tests {
         without.render(&gone, &mut b);
         assert!(a == b);
         assert!(with.truth(&gone).is_none());
+    }
+
+    #[test]
+    fn render_graduations_printed_where_projected_works() {
+        let camera = CameraConfig::default().noiseless();
+        let plain = cup();
+        let marked = ContainerLook {
+            graduations_z_m: vec![0.03, 0.06],
+            ..cup()
+        };
+        let p = camera.pose.position_m;
+        let toward = p[1].atan2(p[0]);
+        let mut frame = vec![0u8; Renderer::new(&camera, None, 1).frame_bytes()];
+        let mut redness_at = |look: &ContainerLook, z_m: f64| {
+            let mut renderer = Renderer::new(&camera, Some(look), 1);
+            renderer.render(&coke(0.0, 0.0), &mut frame);
+            // The middle of the short mark.
+            let phi = toward + 0.55 + 0.125;
+            let r = look.radius_m(z_m) + look.wall_m;
+            let (u, v) = renderer
+                .project([r * phi.cos(), r * phi.sin(), z_m])
+                .unwrap();
+            let (w, _) = renderer.size();
+            let i = (v as usize * w + u as usize) * 3;
+            i32::from(frame[i]) - i32::from(frame[i + 1])
+        };
+        for z_m in [0.03, 0.06] {
+            let (with, without) = (redness_at(&marked, z_m), redness_at(&plain, z_m));
+            assert!(with > 50 && without < 30, "z {z_m}: {with} vs {without}");
+        }
     }
 
     /// Writes stills of every camera to `$RENDER_DUMP_DIR` to look at:
