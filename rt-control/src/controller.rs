@@ -853,19 +853,26 @@ mod tests {
         e
     }
 
+    /// A controller under `config` that has just been asked to pour to
+    /// `target`, with the first frame showing `liquid` under foam at `foam`.
+    fn foamy_pour(config: ControllerConfig, target: f32, liquid: f32, foam: f32) -> Controller {
+        let mut c = Controller::new(config).unwrap();
+        let name = FixedName::new("beer").unwrap();
+        let request = PourRequest::pour(1, target, name, name);
+        tick(
+            &mut c,
+            30 * MS,
+            Some(foam_frame(30, liquid, foam)),
+            Some(request),
+        );
+        c
+    }
+
     #[test]
     fn foam_above_target_under_headroom_pours_on_works() {
         // Liquid 0.5 under a head up to 0.66, target 0.6: the head fits in
         // the glass and the settled level (0.516) is short: pour on.
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let name = FixedName::new("beer").unwrap();
-        let request = PourRequest::pour(1, 0.6, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, 0.5, 0.66)),
-            Some(request),
-        );
+        let mut c = foamy_pour(ControllerConfig::default(), 0.6, 0.5, 0.66);
         for ms in 31..500u64 {
             tick(&mut c, ms * MS, Some(foam_frame(ms, 0.5, 0.66)), None);
             assert_ne!(c.stage(), Stage::HoldForFoam, "{ms} ms");
@@ -940,15 +947,7 @@ mod tests {
         // target. The can waits, backed off, for the head, and finishes on
         // the settled level once the wait is over.
         let config = ControllerConfig::default();
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("beer").unwrap();
-        let request = PourRequest::pour(1, 0.6, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, 0.596, 0.656)),
-            Some(request),
-        );
+        let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
         let mut done_ms = None;
         for ms in 31..12_000u64 {
             let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
@@ -1002,15 +1001,7 @@ mod tests {
             foam_liquid_fraction: 0.0,
             ..ControllerConfig::default()
         };
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("beer").unwrap();
-        let request = PourRequest::pour(1, 0.6, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, 0.596, 0.656)),
-            Some(request),
-        );
+        let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
         for ms in 31..200u64 {
             tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
         }
