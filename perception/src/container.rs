@@ -9,6 +9,7 @@
 //! end on the same rows, with the rim's ellipse centred on their tops.
 
 use crate::profile::{Outline, Profile, CURVED_RATIO};
+use crate::root;
 use crate::Rgb8;
 
 /// A horizontal gradient above this (grey levels over 2 px) is an edge, not
@@ -97,19 +98,11 @@ impl ContainerView {
         // pole, where the gap changes sign without a root.
         let rim_back = self.rim_row_px - self.rim_half_minor_px;
         let above_rim = -((rim_back - camera.cy_px) / camera.focal_px).atan() + 1e-3;
-        let (mut lo, mut hi) = (above_rim.max(-0.2f32), 1.2f32);
+        let (lo, hi) = (above_rim.max(-0.2f32), 1.2f32);
         if gap(lo).signum() == gap(hi).signum() {
             return None;
         }
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if gap(mid).signum() == gap(lo).signum() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        Some(0.5 * (lo + hi))
+        Some(root::sign_change(gap, lo, hi))
     }
 
     /// Same place within `tolerance_px` (the container did not move).

@@ -14,6 +14,7 @@ pub mod frame;
 pub mod level;
 pub mod node;
 pub mod profile;
+mod root;
 
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;

@@ -18,6 +18,7 @@
 //! which the ray through that row meets the wall at radius `r(z)`.
 
 use crate::container::Intrinsics;
+use crate::root;
 use crate::Rgb8;
 
 /// Most radius samples kept (heights binned).
@@ -94,16 +95,7 @@ impl Profile {
             }
             p = next;
         }
-        let mut hi = step_hi?;
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if width_gap(mid).signum() == width_gap(lo).signum() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let pitch = 0.5 * (lo + hi);
+        let pitch = root::sign_change(width_gap, lo, step_hi?);
         let (rim_r, rim_v) = circle(
             t(outline.rim_back_px, pitch),
             t(outline.rim_front_px, pitch),
@@ -246,22 +238,14 @@ impl Profile {
         let sign = if back { 1.0 } else { -1.0 };
         // The ray's height at the wall falls as z rises; find where they meet.
         let gap = |z: f32| self.camera_height - z - t * (1.0 + sign * self.radius_at(z));
-        let (mut lo, mut hi) = (-0.3 * self.height, 1.5 * self.height);
+        let (lo, hi) = (-0.3 * self.height, 1.5 * self.height);
         if gap(lo) < 0.0 {
             return lo / self.height;
         }
         if gap(hi) > 0.0 {
             return hi / self.height;
         }
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if gap(mid) > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi) / self.height
+        root::sign_change(gap, lo, hi) / self.height
     }
 }
 
