@@ -80,7 +80,7 @@ struct SimArgs {
     instance: String,
     /// Give up (abort, can upright) after this much sim time, s (a beer
     /// under a long-lived head takes up to four minutes).
-    #[arg(long, default_value_t = 480.0)]
+    #[arg(long, default_value_t = sim_pour::MAX_SIM_S)]
     max_sim_s: f64,
     /// Sim time to wait after the can is upright before reading the scale, s.
     #[arg(long, default_value_t = 3.0)]

@@ -14,6 +14,10 @@ use sim::drink::Drink;
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
+/// Sim time after which a pour gives up (abort, can upright), s: a beer
+/// under a long-lived head takes up to four minutes.
+pub const MAX_SIM_S: f64 = 480.0;
+
 /// What to pour, and how to run the cell.
 #[derive(Debug, Clone)]
 pub struct SimPour {

@@ -242,6 +242,14 @@ fn median(values: &mut [f32]) -> f32 {
     values[mid]
 }
 
+/// How far a pixel is from the reference's: the summed absolute RGB
+/// difference.
+fn colour_change(frame: [f32; 3], reference: [f32; 3]) -> f32 {
+    (frame[0] - reference[0]).abs()
+        + (frame[1] - reference[1]).abs()
+        + (frame[2] - reference[2]).abs()
+}
+
 fn chroma(rgb: [f32; 3]) -> f32 {
     let max = rgb[0].max(rgb[1]).max(rgb[2]);
     let min = rgb[0].min(rgb[1]).min(rgb[2]);
@@ -326,9 +334,7 @@ pub fn measure_levels(
         for x in x0..x1 {
             let f = frame.rgb(x, y);
             let r = seen(x, y);
-            scratch
-                .band
-                .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
+            scratch.band.push(colour_change(f, r));
             let fg = (f[0] + f[1] + f[2]) / 3.0;
             let rg = (r[0] + r[1] + r[2]) / 3.0;
             scratch.band_ratio.push(fg / rg.max(1.0));
@@ -378,9 +384,7 @@ pub fn measure_levels(
         for x in x0..x1 {
             let f = frame.rgb(x, y);
             let r = seen(x, y);
-            scratch
-                .band_ratio
-                .push((f[0] - r[0]).abs() + (f[1] - r[1]).abs() + (f[2] - r[2]).abs());
+            scratch.band_ratio.push(colour_change(f, r));
         }
         scratch.band.push(percentile(&mut scratch.band_ratio, 0.7));
     }

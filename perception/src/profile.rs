@@ -83,19 +83,14 @@ impl Profile {
         };
         // The rim's back lies below the horizon.
         let lowest = -((outline.rim_back_px - camera.cy_px) / camera.focal_px).atan() + 0.01;
-        let mut lo = lowest.max(-0.2);
-        let mut step_hi = None;
-        let mut p = lo;
-        while p < 1.3 {
-            let next = p + 0.01;
-            if width_gap(p).signum() != width_gap(next).signum() {
-                step_hi = Some(next);
-                lo = p;
-                break;
-            }
-            p = next;
-        }
-        let pitch = root::sign_change(width_gap, lo, step_hi?);
+        // The first 0.01 rad step over which the gap changes sign.
+        const STEP_RAD: f32 = 0.01;
+        let from = lowest.max(-0.2);
+        let lo = (0..)
+            .map(|i| from + i as f32 * STEP_RAD)
+            .take_while(|&p| p < 1.3)
+            .find(|&p| width_gap(p).signum() != width_gap(p + STEP_RAD).signum())?;
+        let pitch = root::sign_change(width_gap, lo, lo + STEP_RAD);
         let (rim_r, rim_v) = circle(
             t(outline.rim_back_px, pitch),
             t(outline.rim_front_px, pitch),

@@ -40,6 +40,18 @@ fn scene(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> S
     }
 }
 
+/// A stream from the can's lip, 15 cm up and 1 cm to the side, down to
+/// `top_m`, on every other level `k`.
+fn stream_on_odd(k: u64, top_m: f64) -> Option<Stream> {
+    (k % 2 == 1).then_some(Stream {
+        x_m: -0.01,
+        y_m: 0.0,
+        top_z_m: 0.15,
+        bottom_z_m: top_m,
+        width_m: 0.004,
+    })
+}
+
 /// Worst absolute errors of one sweep, fractions of the cup's height.
 #[derive(Debug, Clone, Copy, Default)]
 struct Worst {
@@ -75,16 +87,7 @@ fn sweep_in(
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        // A stream from the can's lip, 15 cm up and 1 cm to the side, to
-        // the surface, on every other level.
-        let stream = (k % 2 == 1).then_some(Stream {
-            x_m: -0.01,
-            y_m: 0.0,
-            top_z_m: 0.15,
-            bottom_z_m: foam_m,
-            width_m: 0.004,
-        });
-        let scene = scene(drink, liquid_m, foam_m, stream);
+        let scene = scene(drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);
@@ -310,14 +313,7 @@ fn perception_diagnose_levels() {
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let stream = (k % 2 == 1).then_some(Stream {
-            x_m: -0.01,
-            y_m: 0.0,
-            top_z_m: 0.15,
-            bottom_z_m: foam_m,
-            width_m: 0.004,
-        });
-        let scene = scene(&drink, liquid_m, foam_m, stream);
+        let scene = scene(&drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let levels = perception::measure_levels(
