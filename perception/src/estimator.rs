@@ -6,6 +6,7 @@ use crate::container::{
 };
 use crate::level::{self, measure_levels};
 use crate::Rgb8;
+use shared_types::level::{LEVEL_MAX, LEVEL_MIN};
 use shared_types::LevelEstimate;
 
 /// Frames of a still, empty container averaged into the reference.
@@ -152,8 +153,8 @@ impl Estimator {
         if levels.foam_seen {
             out.flags |= LevelEstimate::FLAG_FOAM_SEEN;
         }
-        out.liquid_level = levels.liquid.clamp(0.0, 1.4);
-        out.foam_top_level = levels.foam_top.clamp(out.liquid_level, 1.4);
+        out.liquid_level = levels.liquid.clamp(LEVEL_MIN, LEVEL_MAX);
+        out.foam_top_level = levels.foam_top.clamp(out.liquid_level, LEVEL_MAX);
         out.confidence = levels.confidence;
         out
     }

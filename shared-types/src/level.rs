@@ -2,6 +2,14 @@
 
 use iceoryx2::prelude::*;
 
+/// Lowest level an estimate may carry, fraction of container height: the
+/// bottom (perception clamps to it; validation refuses anything lower).
+pub const LEVEL_MIN: f32 = 0.0;
+/// Highest level an estimate may carry: a head may stand above the rim for
+/// a moment before it spills, never much more than a third of the height
+/// (perception clamps to it; validation refuses anything higher).
+pub const LEVEL_MAX: f32 = 1.4;
+
 /// One estimate per camera frame, published by perception.
 ///
 /// Levels are fractions of the container's inner height (0 = bottom, 1 =

@@ -6,6 +6,7 @@ use crate::{
     ArmCommand, ArmState, ControllerStatus, LevelEstimate, Outcome, PourRequest, ScaleReading,
     Stage,
 };
+use crate::level::{LEVEL_MAX, LEVEL_MIN};
 use crate::{CameraFrame, LAYOUT_VERSION};
 
 /// Why a received sample was refused.
@@ -64,10 +65,6 @@ fn finite_joints(name: &'static str, values: &[f64], limit: f64) -> Result<(), I
     Ok(())
 }
 
-/// Levels may read a little above the rim (foam) or below the bottom
-/// (noise); further out is a broken estimate.
-const LEVEL_MIN: f32 = -0.1;
-const LEVEL_MAX: f32 = 1.5;
 
 impl Validate for LevelEstimate {
     fn validate(&self) -> Result<(), InvalidSample> {
