@@ -126,6 +126,8 @@ impl Default for Outputs {
                 poured_volume_ml: 0.0,
                 estimate_age_ms: f32::MAX,
                 pour_time_ms: 0.0,
+                flags: 0,
+                max_tilt_rad: 0.0,
             },
             status_due: false,
         }
@@ -466,7 +468,7 @@ impl Controller {
     /// Runs the current stage; returns the tilt goal it wants, rad.
     fn stage_goal(&mut self, now: u64, dt_s: f64) -> f64 {
         match self.stage {
-            Stage::Idle | Stage::Finished | Stage::Returning => 0.0,
+            Stage::Idle | Stage::Finished | Stage::Returning | Stage::Settling => 0.0,
             Stage::PrePour => {
                 self.pre_pour(now);
                 if self.stage == Stage::InitialPour {
@@ -475,7 +477,9 @@ impl Controller {
                     0.0
                 }
             }
-            Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam => self.pour(now, dt_s),
+            Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam | Stage::SettleWait => {
+                self.pour(now, dt_s)
+            }
         }
     }
 
@@ -758,6 +762,12 @@ impl Controller {
             poured_volume_ml: self.can.poured_volume_ml(self.max_tilt_reached_rad) as f32,
             estimate_age_ms: age_ms,
             pour_time_ms: self.pour_time_ms,
+            flags: if self.target_cut {
+                ControllerStatus::FLAG_TARGET_CUT
+            } else {
+                0
+            },
+            max_tilt_rad: self.max_tilt_reached_rad as f32,
         };
     }
 }

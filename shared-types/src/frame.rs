@@ -19,12 +19,32 @@ pub struct CameraFrame {
     pub layout_version: u32,
     pub width: u32,
     pub height: u32,
-    pub reserved: u32,
+    /// Focal length the camera reports for this stream (its calibration),
+    /// px; perception measures with it unless told otherwise.
+    pub focal_px: f32,
     /// Frame counter of the camera, +1 per frame.
     pub seq: u64,
     /// Capture time (middle of exposure) on the robot clock, ns.
     pub capture_time_ns: u64,
+    /// Principal point the camera reports, px from the left edge.
+    pub cx_px: f32,
+    /// Principal point the camera reports, px from the top edge.
+    pub cy_px: f32,
     pub pixels: [u8; FRAME_MAX_BYTES],
+}
+
+/// What a camera reports about its stream: the calibration a driver
+/// gives with its frames (a RealSense's intrinsics, a simulated camera's
+/// nominal ones).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameHeader {
+    pub width: u32,
+    pub height: u32,
+    pub focal_px: f32,
+    pub cx_px: f32,
+    pub cy_px: f32,
+    pub seq: u64,
+    pub capture_time_ns: u64,
 }
 
 impl CameraFrame {
@@ -46,11 +66,9 @@ impl CameraFrame {
     /// `frame` must point to writable memory for one `CameraFrame`.
     pub unsafe fn init_in_place<'a>(
         frame: *mut CameraFrame,
-        width: u32,
-        height: u32,
-        seq: u64,
-        capture_time_ns: u64,
+        header: &FrameHeader,
     ) -> Option<&'a mut [u8]> {
+        let (width, height) = (header.width, header.height);
         let bytes = width as usize * height as usize * 3;
         if width as usize > FRAME_MAX_WIDTH || height as usize > FRAME_MAX_HEIGHT {
             return None;
@@ -60,9 +78,11 @@ impl CameraFrame {
             std::ptr::addr_of_mut!((*frame).layout_version).write(crate::LAYOUT_VERSION);
             std::ptr::addr_of_mut!((*frame).width).write(width);
             std::ptr::addr_of_mut!((*frame).height).write(height);
-            std::ptr::addr_of_mut!((*frame).reserved).write(0);
-            std::ptr::addr_of_mut!((*frame).seq).write(seq);
-            std::ptr::addr_of_mut!((*frame).capture_time_ns).write(capture_time_ns);
+            std::ptr::addr_of_mut!((*frame).focal_px).write(header.focal_px);
+            std::ptr::addr_of_mut!((*frame).seq).write(header.seq);
+            std::ptr::addr_of_mut!((*frame).capture_time_ns).write(header.capture_time_ns);
+            std::ptr::addr_of_mut!((*frame).cx_px).write(header.cx_px);
+            std::ptr::addr_of_mut!((*frame).cy_px).write(header.cy_px);
             let pixels = std::ptr::addr_of_mut!((*frame).pixels) as *mut u8;
             // u8 has no invalid values; the unused tail stays as it was in
             // the segment and is never read.

@@ -3,7 +3,8 @@
 //! Owns every message that crosses a process boundary (each `#[repr(C)]`,
 //! `ZeroCopySend`, with a stable `type_name` and a layout version), the
 //! service names and their QoS (one `open_*` function per service, called by
-//! both ends), and the validation of every received sample.
+//! both ends), the validation of every received sample, and the cell's
+//! schedule (ticks, frames, latency, clock).
 //!
 //! Depends on nothing of this workspace; everything else may depend on it.
 
@@ -13,23 +14,25 @@ pub mod level;
 pub mod name;
 pub mod request;
 pub mod scale;
+pub mod schedule;
 pub mod services;
 pub mod status;
 pub mod validate;
 
 pub use arm::{ArmCommand, ArmState, JOINT_COUNT, POUR_JOINT};
-pub use frame::{CameraFrame, FRAME_MAX_BYTES, FRAME_MAX_HEIGHT, FRAME_MAX_WIDTH};
+pub use frame::{CameraFrame, FrameHeader, FRAME_MAX_BYTES, FRAME_MAX_HEIGHT, FRAME_MAX_WIDTH};
 pub use level::LevelEstimate;
 pub use name::FixedName;
 pub use request::{PourRequest, RequestKind};
 pub use scale::ScaleReading;
+pub use schedule::{Clock, Schedule, ScheduleError};
 pub use services::{Instance, ServiceError};
 pub use status::{ControllerStatus, Outcome, Stage};
 pub use validate::{InvalidSample, SequenceCheck, Validate};
 
 /// Layout version of every message in this crate. Bump it whenever a field
 /// changes so that a process built from older sources is refused, not misread.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 /// Nanoseconds per millisecond, for the robot clock (`*_time_ns` fields).
 pub const NS_PER_MS: u64 = 1_000_000;
@@ -56,16 +59,17 @@ mod layout_tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (56, 8)
+            (64, 8)
         );
         assert_eq!((size_of::<ArmState>(), align_of::<ArmState>()), (200, 8));
         assert_eq!((size_of::<ArmCommand>(), align_of::<ArmCommand>()), (72, 8));
         assert_eq!(
             (size_of::<ScaleReading>(), align_of::<ScaleReading>()),
-            (64, 8)
+            (72, 8)
         );
-        assert_eq!(size_of::<CameraFrame>(), 32 + FRAME_MAX_BYTES);
+        assert_eq!(size_of::<CameraFrame>(), 40 + FRAME_MAX_BYTES);
         assert_eq!(size_of::<FixedName>(), 32);
+        assert_eq!((size_of::<Schedule>(), align_of::<Schedule>()), (32, 8));
     }
 
     #[test]

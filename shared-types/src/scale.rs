@@ -1,11 +1,13 @@
 //! ScaleReading: the kitchen scale under the container, and (in
-//! simulation only) the world's ground truth beside it.
+//! simulation only) the referee: the world's ground truth beside it.
 
 use iceoryx2::prelude::*;
 
 /// Published by pour-sim at 100 Hz of sim time. A real scale gives only
-/// `mass_g`; the `truth_*` fields exist in simulation, for reports and
-/// tests. Perception and rt-control never subscribe to this.
+/// `mass_g` (and the drink's density is known); every `truth_*` field is
+/// the simulator's referee, for reports and tests only. Perception and
+/// rt-control never subscribe to this, and no decision of the launcher
+/// reads a `truth_*` field: on a robot there is no truth to ask.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("pour::ScaleReading")]
@@ -38,4 +40,8 @@ pub struct ScaleReading {
     /// A container is on the scale.
     pub container_present: bool,
     pub reserved2: [u8; 3],
+    /// The scale's volume (`mass_g / density_g_ml`) through the
+    /// container's true volume curve, fraction of its height: the level
+    /// the scale says (referee; 0 without a container).
+    pub truth_scale_level: f64,
 }

@@ -5,8 +5,8 @@
 //! All names live under `pour/<instance>/`, so that several pours (parallel
 //! tests) never meet.
 
-use crate::ScaleReading;
 use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
+use crate::{ScaleReading, Schedule};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::listener::{ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::NotifierCreateError;
@@ -312,6 +312,19 @@ impl Instance {
             borrowed: 2,
         };
         self.topic(node, "sim/scale", qos)
+    }
+
+    /// The cell's schedule, from the clock's owner (pour-sim, or the robot
+    /// backend) to everyone; one sample, kept for late subscribers.
+    pub fn schedule(&self, node: &Node<ipc::Service>) -> Result<Topic<Schedule>, ServiceError> {
+        let qos = Qos {
+            history: 1,
+            buffer: 1,
+            publishers: 1,
+            subscribers: 4,
+            borrowed: 1,
+        };
+        self.topic(node, "cell/schedule", qos)
     }
 
     /// Wakes rt-control: a new arm state is there.

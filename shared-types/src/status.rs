@@ -2,7 +2,9 @@
 
 use iceoryx2::prelude::*;
 
-/// Stage of the pour (the paper's Algorithm 1).
+/// Stage of the pour (the paper's Algorithm 1), in the order a pour
+/// passes through them. rt-control's `controller` module documents what
+/// each does and how it ends.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
@@ -12,29 +14,42 @@ pub enum Stage {
     PrePour = 1,
     /// Rotating to the fixed initial angle, past the dead zone.
     InitialPour = 2,
-    /// Closed loop: PID from level error to tilt.
+    /// Closed loop: the pour law from level error to tilt.
     Pouring = 3,
-    /// Liquid + foam above the target: holding the angle until foam settles.
+    /// The head at its hold level: the tilt stops rising until it sinks.
     HoldForFoam = 4,
+    /// At the target with a head still seen: backed off, the outflow
+    /// stopped, waiting to observe the level under it (the paper's
+    /// wait-to-observe); then done, or one top-up.
+    SettleWait = 5,
     /// Bringing the can upright.
-    Returning = 5,
-    /// Upright again; `outcome` says how the pour ended.
-    Finished = 6,
+    Returning = 6,
+    /// Upright after a pour that put liquid in the glass: waiting for the
+    /// liquid in flight to land and the head to settle, so that the final
+    /// level is the settled one.
+    Settling = 7,
+    /// Over; `outcome` says how the pour ended, `FLAG_LEVEL_SETTLED`
+    /// whether the final level had settled.
+    Finished = 8,
 }
 
 impl Stage {
+    /// Every stage, in pour order.
+    pub const ALL: [Stage; 9] = [
+        Stage::Idle,
+        Stage::PrePour,
+        Stage::InitialPour,
+        Stage::Pouring,
+        Stage::HoldForFoam,
+        Stage::SettleWait,
+        Stage::Returning,
+        Stage::Settling,
+        Stage::Finished,
+    ];
+
     /// The stage for a raw value; `None` for one this layout does not define.
     pub fn from_u32(value: u32) -> Option<Stage> {
-        Some(match value {
-            0 => Stage::Idle,
-            1 => Stage::PrePour,
-            2 => Stage::InitialPour,
-            3 => Stage::Pouring,
-            4 => Stage::HoldForFoam,
-            5 => Stage::Returning,
-            6 => Stage::Finished,
-            _ => return None,
-        })
+        Stage::ALL.get(value as usize).copied()
     }
 
     /// Lower-case name for reports.
@@ -45,9 +60,23 @@ impl Stage {
             Stage::InitialPour => "initial-pour",
             Stage::Pouring => "pouring",
             Stage::HoldForFoam => "hold-for-foam",
+            Stage::SettleWait => "settle-wait",
             Stage::Returning => "returning",
+            Stage::Settling => "settling",
             Stage::Finished => "finished",
         }
+    }
+
+    /// The can may be away from upright in this stage.
+    pub fn tilting(self) -> bool {
+        matches!(
+            self,
+            Stage::InitialPour
+                | Stage::Pouring
+                | Stage::HoldForFoam
+                | Stage::SettleWait
+                | Stage::Returning
+        )
     }
 }
 
@@ -144,9 +173,27 @@ pub struct ControllerStatus {
     pub estimate_age_ms: f32,
     /// Time since the pour started (first tilt), ms of robot time.
     pub pour_time_ms: f32,
+    /// `FLAG_*` bits.
+    pub flags: u32,
+    /// Largest measured tilt of this pour, rad.
+    pub max_tilt_rad: f32,
 }
 
 impl ControllerStatus {
+    /// `Finished` after `Settling` ended on a settled level (liquid in
+    /// flight landed, no head left, the level steady), not on its deadline
+    /// or on a fault: `liquid_level` is then the final level.
+    pub const FLAG_LEVEL_SETTLED: u32 = 1 << 0;
+    /// The capacity limit cut the requested target.
+    pub const FLAG_TARGET_CUT: u32 = 1 << 1;
+    /// Every flag this layout version defines.
+    pub const FLAGS_KNOWN: u32 = 0b11;
+
+    /// The final level had settled when the pour finished.
+    pub fn level_settled(&self) -> bool {
+        self.flags & Self::FLAG_LEVEL_SETTLED != 0
+    }
+
     /// The stage; `None` for a value this layout does not define.
     pub fn stage(&self) -> Option<Stage> {
         Stage::from_u32(self.stage)

@@ -2,11 +2,11 @@
 //! NaN and range of every field, known flag bits, and sequence order.
 //! A process reads a sample, calls `validate`, and uses it only on `Ok`.
 
+use crate::level::{LEVEL_MAX, LEVEL_MIN};
 use crate::{
     ArmCommand, ArmState, ControllerStatus, LevelEstimate, Outcome, PourRequest, ScaleReading,
     Stage,
 };
-use crate::level::{LEVEL_MAX, LEVEL_MIN};
 use crate::{CameraFrame, LAYOUT_VERSION};
 
 /// Why a received sample was refused.
@@ -65,7 +65,6 @@ fn finite_joints(name: &'static str, values: &[f64], limit: f64) -> Result<(), I
     Ok(())
 }
 
-
 impl Validate for LevelEstimate {
     fn validate(&self) -> Result<(), InvalidSample> {
         layout(self.layout_version)?;
@@ -121,7 +120,12 @@ impl Validate for ControllerStatus {
         finite_in("foam_top_level", self.foam_top_level, LEVEL_MIN, LEVEL_MAX)?;
         finite_in("poured_volume_ml", self.poured_volume_ml, -1.0, 10_000.0)?;
         finite_in("estimate_age_ms", self.estimate_age_ms, 0.0, f32::MAX)?;
-        finite_in("pour_time_ms", self.pour_time_ms, 0.0, f32::MAX)
+        finite_in("pour_time_ms", self.pour_time_ms, 0.0, f32::MAX)?;
+        finite_in("max_tilt_rad", self.max_tilt_rad, -4.0, 4.0)?;
+        if self.flags & !ControllerStatus::FLAGS_KNOWN != 0 {
+            return Err(InvalidSample::Undefined("flags"));
+        }
+        Ok(())
     }
 }
 
@@ -169,7 +173,11 @@ impl Validate for ScaleReading {
             LEVEL_MIN,
             100.0,
         )?;
-        finite_in("truth_tilt_rad", self.truth_tilt_rad, -4.0, 4.0)
+        finite_in("truth_tilt_rad", self.truth_tilt_rad, -4.0, 4.0)?;
+        if !self.truth_scale_level.is_finite() {
+            return Err(InvalidSample::NotFinite("truth_scale_level"));
+        }
+        Ok(())
     }
 }
 
@@ -182,6 +190,12 @@ impl Validate for CameraFrame {
         if self.height == 0 || self.height as usize > crate::FRAME_MAX_HEIGHT {
             return Err(InvalidSample::OutOfRange("height"));
         }
+        // 0 means "not reported"; anything else must be a usable lens.
+        if self.focal_px != 0.0 {
+            finite_in("focal_px", self.focal_px, 10.0, 10_000.0)?;
+        }
+        finite_in("cx_px", self.cx_px, 0.0, self.width as f32)?;
+        finite_in("cy_px", self.cy_px, 0.0, self.height as f32)?;
         Ok(())
     }
 }
@@ -343,6 +357,8 @@ mod tests {
             poured_volume_ml: 0.0,
             estimate_age_ms: 0.0,
             pour_time_ms: 0.0,
+            flags: 0,
+            max_tilt_rad: 0.0,
         };
         assert_eq!(s.validate(), Err(InvalidSample::Undefined("stage")));
         assert_eq!(ControllerStatus { stage: 3, ..s }.validate(), Ok(()));

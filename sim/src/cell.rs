@@ -16,7 +16,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
 use shared_types::{
-    ArmCommand, ArmState, CameraFrame, Instance, ScaleReading, Validate, LAYOUT_VERSION, NS_PER_MS,
+    ArmCommand, ArmState, CameraFrame, FrameHeader, Instance, ScaleReading, Validate,
+    LAYOUT_VERSION, NS_PER_MS,
 };
 use std::time::{Duration, Instant};
 
@@ -151,6 +152,9 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let mut arm = Arm::new();
     let frame_bytes = renderer.frame_bytes();
     let (width, height) = renderer.size();
+    // The camera reports its nominal calibration with every frame, as a
+    // RealSense does; perception measures with it.
+    let focal_px = config.camera.image.focal_px as f32;
     let mut free: Vec<Vec<u8>> = (0..FRAMES_IN_FLIGHT)
         .map(|_| vec![0; frame_bytes])
         .collect();
@@ -278,7 +282,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
             let Some(frame) = pending.pop_front() else {
                 break;
             };
-            publish_frame(&frames_out, &frame, width, height)?;
+            publish_frame(&frames_out, &frame, (width, height), focal_px)?;
             wake_perception.notify().context("waking perception")?;
             if config.clock == Clock::Lockstep {
                 // A perception that missed one frame's deadline is not waited
@@ -383,8 +387,8 @@ fn wait_estimate(
 fn publish_frame(
     publisher: &iceoryx2::port::publisher::Publisher<ipc::Service, CameraFrame, ()>,
     frame: &PendingFrame,
-    width: usize,
-    height: usize,
+    (width, height): (usize, usize),
+    focal_px: f32,
 ) -> Result<()> {
     let mut sample = publisher.loan_uninit().context("loaning a frame")?;
     // SAFETY: the loaned payload is writable memory for one CameraFrame;
@@ -393,10 +397,15 @@ fn publish_frame(
     let sample = unsafe {
         let pixels = CameraFrame::init_in_place(
             sample.payload_mut().as_mut_ptr(),
-            width as u32,
-            height as u32,
-            frame.seq,
-            frame.capture_time_ns,
+            &FrameHeader {
+                width: width as u32,
+                height: height as u32,
+                focal_px,
+                cx_px: width as f32 / 2.0,
+                cy_px: height as f32 / 2.0,
+                seq: frame.seq,
+                capture_time_ns: frame.capture_time_ns,
+            },
         )
         .ok_or_else(|| anyhow!("a {width}x{height} frame exceeds the contract's maximum"))?;
         pixels.copy_from_slice(&frame.pixels);
@@ -407,12 +416,14 @@ fn publish_frame(
 }
 
 fn reading(world: &World, time_ns: u64) -> ScaleReading {
+    let mass_g = world.scale_g() as f32;
+    let density_g_ml = world.density_g_ml() as f32;
     ScaleReading {
         layout_version: LAYOUT_VERSION,
         reserved: 0,
         time_ns,
-        mass_g: world.scale_g() as f32,
-        density_g_ml: world.density_g_ml() as f32,
+        mass_g,
+        density_g_ml,
         truth_volume_ml: world.cup_liquid_ml() as f32,
         truth_level: world.level_fraction() as f32,
         truth_foam_top_level: world.foam_top_fraction() as f32,
@@ -423,5 +434,8 @@ fn reading(world: &World, time_ns: u64) -> ScaleReading {
         truth_tilt_rad: world.tilt_rad() as f32,
         container_present: world.container_present(),
         reserved2: [0; 3],
+        truth_scale_level: world.container().map_or(0.0, |c| {
+            c.level_fraction(f64::from(mass_g) / f64::from(density_g_ml))
+        }),
     }
 }
