@@ -2,9 +2,12 @@
 //! supervises the processes of a pour cell (pour-sim, perception,
 //! rt-control), sends the request, shows progress, and reports the result.
 //!
-//! Nothing depends on this crate. It reads the simulator's data files (drink
-//! and container names, densities, volume curves) through `sim`, and meets
-//! the other processes only through shared memory.
+//! Nothing depends on this crate, and it depends on nothing but
+//! `shared-types`: it meets the other processes only through shared memory,
+//! and what the simulator's data files offer it asks pour-sim, which owns
+//! them (`pour-sim --check`, `--list`). Its decisions read rt-control's
+//! status and perception's estimates, never the simulator's truth; the
+//! scale service (a sim-only referee) feeds the report alone.
 
 pub mod bench;
 pub mod report;

@@ -82,9 +82,11 @@ struct SimArgs {
     /// under a long-lived head takes up to four minutes).
     #[arg(long, default_value_t = sim_pour::MAX_SIM_S)]
     max_sim_s: f64,
-    /// Sim time to wait after the can is upright before reading the scale, s.
-    #[arg(long, default_value_t = 3.0)]
-    settle_s: f64,
+    /// Least sim time the controller waits after the can is upright, for
+    /// the liquid in flight to land and the head to settle, before the
+    /// final level (0-60 s; default: the controller's, 3 s).
+    #[arg(long)]
+    settle_s: Option<f64>,
     /// Draw every physical parameter of the world from its range with this
     /// seed (0: nominal values).
     #[arg(long, default_value_t = 0)]
@@ -100,7 +102,8 @@ struct SimArgs {
     /// opaque, before giving up.
     #[arg(long, default_value_t = 30.0)]
     wait_for_glass_s: f64,
-    /// Show what the data files offer (drinks, containers, scenarios) and exit.
+    /// Show what the simulator's data files offer (drinks, containers,
+    /// cameras, scenarios) and exit.
     #[arg(long)]
     list: bool,
 }
@@ -115,12 +118,16 @@ fn main() -> ExitCode {
 
 fn sim(args: SimArgs) -> ExitCode {
     if args.list {
-        println!("drinks:     {}", sim::drink::Drink::list().join(", "));
-        println!(
-            "containers: {}",
-            sim::container::Container::list().join(", ")
-        );
-        return ExitCode::SUCCESS;
+        return match sim_pour::list() {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("pour: {e:#}");
+                ExitCode::from(2)
+            }
+        };
     }
     let request = SimPour {
         drink: args.drink,

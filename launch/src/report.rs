@@ -8,9 +8,11 @@ pub struct Summary {
     pub drink: String,
     pub container: String,
     pub target_pct: f64,
-    /// Liquid level perception saw at the end (foam settled).
+    /// Liquid level perception saw at the end: the controller's last
+    /// valid estimate when it finished (after the level settled).
     pub final_level_pct_vision: Option<f64>,
-    /// Level from the scale's mass through the container's volume curve.
+    /// Level from the scale's mass through the container's volume curve
+    /// (the simulator's referee).
     pub final_level_pct_scale: f64,
     /// Volume from the scale: mass / density.
     pub volume_ml_scale: f64,
@@ -36,6 +38,14 @@ pub struct Summary {
     pub outcome: String,
     pub seed: u64,
     pub realtime: bool,
+    /// The controller finished on a settled level (liquid in flight
+    /// landed, no head left), not on its settle deadline or a fault.
+    pub level_settled: bool,
+    /// Camera frames per second in the cell's schedule (`None`: the cell
+    /// published no schedule).
+    pub frame_rate_hz: Option<f64>,
+    /// From exposure to estimate in the cell's schedule, ms.
+    pub perception_latency_ms: Option<f64>,
 }
 
 impl Summary {

@@ -1,4 +1,9 @@
 //! `pour sim`: one simulated pour through the four processes, end to end.
+//!
+//! The launcher decides nothing from the simulator's truth: the pour's end
+//! and its outcome come from rt-control's status, the glass check from
+//! perception's estimates. The scale service (a sim-only referee) is read
+//! for the report alone.
 
 use crate::report::Summary;
 use crate::supervisor::{binary_dir, describe, sibling, Cell};
@@ -7,16 +12,15 @@ use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use shared_types::{
     ControllerStatus, FixedName, Instance, LevelEstimate, Outcome, PourRequest, ScaleReading,
-    Stage, Validate,
+    Schedule, Stage, Validate,
 };
-use sim::container::Container;
-use sim::drink::Drink;
 use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// Sim time after which a pour gives up (abort, can upright), s: a beer
-/// under a long-lived head takes up to four minutes.
-pub const MAX_SIM_S: f64 = 480.0;
+/// Sim time after which a pour gives up (abort, can upright), s.
+pub const MAX_SIM_S: f64 = shared_types::schedule::MAX_POUR_SIM_S;
 
 /// What to pour, and how to run the cell.
 #[derive(Debug, Clone)]
@@ -32,9 +36,10 @@ pub struct SimPour {
     pub progress: bool,
     /// Give up after this much sim time, s.
     pub max_sim_s: f64,
-    /// Wait this long in sim time after the can is upright, for the liquid
-    /// in flight to land and the foam to settle, before reading the scale.
-    pub settle_s: f64,
+    /// Least time the controller waits upright after the pour, for the
+    /// liquid in flight to land and the head to settle, sim s (`None`: the
+    /// controller's own default).
+    pub settle_s: Option<f64>,
     /// Camera placement (a name from the camera data files).
     pub camera: String,
     /// Perturbation seed of the world (0: nominal).
@@ -49,41 +54,108 @@ pub struct SimPour {
 const STARTUP: Duration = Duration::from_secs(30);
 /// After Ctrl-C, how long (wall) the can gets to come upright.
 const ABORT_GRACE: Duration = Duration::from_secs(10);
-/// Foam thinner than this (fraction of container height) counts as settled.
-const FOAM_SETTLED: f64 = 0.003;
 /// A glass must be seen this long (sim ns) before the request goes again.
 const GLASS_STEADY_NS: u64 = 1_000_000_000;
-/// Estimates the launcher keeps for the final vision level.
+/// ... in at least this many estimates (a second at 60 Hz has 60).
+const GLASS_STEADY_FRAMES: usize = 10;
+/// Estimates the launcher keeps for the glass check.
 const ESTIMATES_KEPT: usize = 512;
-/// The final vision level is from a frame this much older than the final
-/// scale reading (sim ns).
-const VISION_MARGIN_NS: u64 = 100_000_000;
-/// Longest wait for the foam after the can is upright, sim s.
-const FOAM_WAIT_MAX_S: f64 = 60.0;
+/// A can within this of vertical counts as upright, rad (1 degree).
+const UPRIGHT_RAD: f64 = 0.017_453_292_519_943_295;
 
-/// Checks the request against the data files; the error names what exists.
-pub fn check_request(p: &SimPour) -> Result<(Drink, Option<Container>)> {
-    let drink = Drink::load(&p.drink).map_err(|e| anyhow!("{e}"))?;
-    let container = Container::load(&p.container).map_err(|e| anyhow!("{e}"))?;
-    sim::camera::CameraConfig::load(&p.camera).map_err(|e| anyhow!("{e}"))?;
-    sim::scenario::Scenario::parse(&p.scenario).map_err(|e| anyhow!("{e}"))?;
+/// Checks what the launcher itself can check: the target and the names'
+/// lengths. Drinks, containers, cameras and scenarios are checked by
+/// pour-sim, which owns them ([`check_with_sim`]).
+pub fn check_request(p: &SimPour) -> Result<()> {
     if !(p.target_pct > 0.0 && p.target_pct <= 100.0) {
         bail!(
             "target {} % is outside 0-100 (exclusive of 0)",
             p.target_pct
         );
     }
-    Ok((drink, container))
+    if let Some(settle_s) = p.settle_s {
+        if !(settle_s.is_finite() && (0.0..=60.0).contains(&settle_s)) {
+            bail!("--settle-s {settle_s} is outside 0-60 s");
+        }
+    }
+    for name in [&p.drink, &p.container] {
+        FixedName::new(name).ok_or_else(|| anyhow!("name '{name}' is too long"))?;
+    }
+    Ok(())
+}
+
+/// pour-sim's arguments for this pour.
+fn sim_args(p: &SimPour) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "--instance",
+        &p.instance,
+        "--drink",
+        &p.drink,
+        "--container",
+        &p.container,
+        "--camera",
+        &p.camera,
+        "--scenario",
+        &p.scenario,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend([
+        "--seed".into(),
+        p.seed.to_string(),
+        "--perturb".into(),
+        p.perturb.to_string(),
+    ]);
+    if p.realtime {
+        args.push("--realtime".into());
+    }
+    args
+}
+
+/// Asks pour-sim whether it can simulate this request (`--check`): an
+/// unknown drink, container, camera or scenario comes back as pour-sim's
+/// one line, which names the ones it knows.
+pub fn check_with_sim(sim_bin: &Path, p: &SimPour) -> Result<()> {
+    let output = Command::new(sim_bin)
+        .args(sim_args(p))
+        .arg("--check")
+        .output()
+        .with_context(|| format!("running {}", sim_bin.display()))?;
+    if output.status.success() {
+        return Ok(());
+    }
+    let err = String::from_utf8_lossy(&output.stderr);
+    let line = err.lines().next().unwrap_or("").trim();
+    let line = line.strip_prefix("pour-sim: ").unwrap_or(line);
+    if line.is_empty() {
+        bail!("pour-sim refused the request ({})", describe(output.status));
+    }
+    bail!("{line}")
+}
+
+/// What pour-sim's data files offer (`pour-sim --list`), as it prints it.
+pub fn list() -> Result<String> {
+    let sim_bin = sibling(&binary_dir(), "pour-sim")?;
+    let output = Command::new(&sim_bin)
+        .arg("--list")
+        .output()
+        .with_context(|| format!("running {}", sim_bin.display()))?;
+    if !output.status.success() {
+        bail!("pour-sim --list failed ({})", describe(output.status));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
 }
 
 /// Runs the pour and returns its summary (the outcome says how it ended).
 pub fn run(p: &SimPour) -> Result<Summary> {
     let started = Instant::now();
-    let (_drink, container) = check_request(p)?;
+    check_request(p)?;
     let dir = binary_dir();
     let sim_bin = sibling(&dir, "pour-sim")?;
     let perception_bin = sibling(&dir, "perception")?;
     let control_bin = sibling(&dir, "rt-control")?;
+    check_with_sim(&sim_bin, p)?;
     shared_types::services::quiet_iceoryx2_log();
     let instance = Instance::new(&p.instance).map_err(|e| anyhow!("--instance: {e}"))?;
     let node = instance
@@ -95,8 +167,10 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         .pour_requests(&node)?
         .publisher_builder()
         .create()?;
-    let status_topic = instance.controller_status(&node)?;
-    let status = status_topic.subscriber_builder().create()?;
+    let status = instance
+        .controller_status(&node)?
+        .subscriber_builder()
+        .create()?;
     let scale = instance
         .scale_readings(&node)?
         .subscriber_builder()
@@ -105,35 +179,22 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         .level_estimates(&node)?
         .subscriber_builder()
         .create()?;
+    let schedules = instance.schedule(&node)?.subscriber_builder().create()?;
 
     let mut cell = Cell::default();
     let common = vec!["--instance".to_string(), p.instance.clone()];
-    let mut sim_args = common.clone();
-    sim_args.extend([
-        "--drink".into(),
-        p.drink.clone(),
-        "--container".into(),
-        p.container.clone(),
-        "--seed".into(),
-        p.seed.to_string(),
-        "--camera".into(),
-        p.camera.clone(),
-        "--perturb".into(),
-        p.perturb.to_string(),
-        "--scenario".into(),
-        p.scenario.clone(),
-    ]);
-    if p.realtime {
-        sim_args.push("--realtime".into());
+    let mut control_args = common.clone();
+    if let Some(settle_s) = p.settle_s {
+        control_args.extend([
+            "--settle-min-ms".to_string(),
+            ((settle_s * 1000.0).round() as u64).to_string(),
+        ]);
     }
-    // Perception is told the camera's focal length, as a RealSense
-    // reports its intrinsics; nothing else about the scene.
-    let camera = sim::camera::CameraConfig::load(&p.camera).map_err(|e| anyhow!("{e}"))?;
-    let mut perception_args = common.clone();
-    perception_args.extend(["--focal-px".to_string(), camera.image.focal_px.to_string()]);
-    cell.spawn("rt-control", &control_bin, &common)?;
-    cell.spawn("perception", &perception_bin, &perception_args)?;
-    cell.spawn("pour-sim", &sim_bin, &sim_args)?;
+    cell.spawn("rt-control", &control_bin, &control_args)?;
+    // Perception measures with the focal length each frame reports, as a
+    // RealSense reports its intrinsics; nothing else about the scene.
+    cell.spawn("perception", &perception_bin, &common)?;
+    cell.spawn("pour-sim", &sim_bin, &sim_args(p))?;
 
     // Barrier: rt-control listens for requests and pour-sim is publishing.
     let deadline = Instant::now() + STARTUP;
@@ -189,32 +250,22 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             requests.send_copy(PourRequest::abort(request_id))?;
             aborting = Some(Instant::now());
         }
+        while let Some(s) = schedules.receive()? {
+            if s.validate().is_ok() {
+                watch.schedule = Some(*s);
+            }
+        }
         while let Some(s) = status.receive()? {
-            if s.validate().is_ok() && s.request_id == request_id {
-                watch.status_seen(*s);
+            if s.validate().is_ok() {
+                watch.clock_ns = watch.clock_ns.max(s.time_ns);
+                if s.request_id == request_id {
+                    watch.status_seen(*s);
+                }
             }
         }
         while let Some(r) = scale.receive()? {
-            if r.validate().is_ok() && watch.final_reading.is_none() {
+            if r.validate().is_ok() {
                 watch.scale_seen(*r);
-                // The first reading that meets the end condition is the
-                // result: chosen by sim time, so the same under a seed.
-                let fixable = watch.status.is_some_and(|s| {
-                    matches!(
-                        s.outcome(),
-                        Some(Outcome::NoContainer | Outcome::OpaqueContainer)
-                    )
-                });
-                if let Some(done_s) = watch
-                    .finished_at_s()
-                    .filter(|_| !fixable || gave_up_on_glass)
-                {
-                    let waited = r.time_ns as f64 * 1e-9 - done_s;
-                    let foam = f64::from(r.truth_foam_top_level - r.truth_level);
-                    if waited >= p.settle_s && (foam < FOAM_SETTLED || waited >= FOAM_WAIT_MAX_S) {
-                        watch.final_reading = Some(*r);
-                    }
-                }
             }
         }
         while let Some(e) = estimates.receive()? {
@@ -247,21 +298,24 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         }
         let sim_s = watch.sim_time_s();
         if let Some(a) = aborting {
-            if watch.finished() || a.elapsed() > ABORT_GRACE {
+            if watch.finished().is_some() || a.elapsed() > ABORT_GRACE {
                 break;
             }
             continue;
         }
-        if watch.final_reading.is_some() {
-            break;
-        }
-        if let Some(s) = watch.status.filter(|s| s.stage() == Some(Stage::Finished)) {
+        if let Some(finished) = watch.finished() {
             let fixable = matches!(
-                s.outcome(),
+                finished.outcome(),
                 Some(Outcome::NoContainer | Outcome::OpaqueContainer)
             );
-            if fixable && waiting_for_glass.is_none() && aborting.is_none() && !gave_up_on_glass {
-                let asked = s.outcome().unwrap_or(Outcome::NoContainer);
+            if !fixable || gave_up_on_glass {
+                // The result is the scale at the controller's end, chosen by
+                // robot time: the same under a seed.
+                if watch.final_reading.is_some() {
+                    break;
+                }
+            } else if waiting_for_glass.is_none() {
+                let asked = finished.outcome().unwrap_or(Outcome::NoContainer);
                 eprintln!(
                     "pour: {}",
                     if asked == Outcome::NoContainer {
@@ -270,11 +324,10 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                         "the container is not transparent, its level cannot be seen: please use a glass"
                     }
                 );
-                waiting_for_glass = Some((asked, s.time_ns));
+                waiting_for_glass = Some((asked, finished.time_ns));
             }
         }
         if let Some((asked, since_ns)) = waiting_for_glass {
-            let now_ns = watch.scale.map_or(0, |r| r.time_ns);
             if watch.glass_seen_since(GLASS_STEADY_NS) {
                 request_id += 1;
                 requests.send_copy(PourRequest {
@@ -283,7 +336,9 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 })?;
                 watch.restart();
                 waiting_for_glass = None;
-            } else if now_ns.saturating_sub(since_ns) > (p.wait_for_glass_s * 1e9) as u64 {
+            } else if watch.clock_ns.saturating_sub(since_ns)
+                > (p.wait_for_glass_s * 1e9) as u64
+            {
                 eprintln!(
                     "pour: gave up waiting for {} after {} s",
                     if asked == Outcome::NoContainer {
@@ -316,9 +371,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     }
     phase("cell stopped");
     if let Some((name, status)) = died {
-        let upright = watch
-            .scale
-            .is_some_and(|r| f64::from(r.truth_tilt_rad).abs().to_degrees() < 1.0);
+        let upright = watch.status.is_some_and(|s| upright(&s));
         bail!(
             "{name} died ({status}); stopped the others{}",
             if upright { ", the can upright" } else { "" }
@@ -340,15 +393,15 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         _ => "unknown".to_string(),
     };
     let volume_ml = f64::from(reading.mass_g) / f64::from(reading.density_g_ml);
-    let level_pct = container
-        .as_ref()
-        .map_or(0.0, |c| c.level_fraction(volume_ml) * 100.0);
+    // No valid estimate ever: the controller reports its age as f32::MAX.
+    let vision_seen = status.estimate_age_ms < f32::MAX;
     Ok(Summary {
         drink: p.drink.clone(),
         container: p.container.clone(),
         target_pct: p.target_pct,
-        final_level_pct_vision: watch.final_vision_pct(reading.time_ns),
-        final_level_pct_scale: round(level_pct, 2),
+        final_level_pct_vision: vision_seen
+            .then(|| round(f64::from(status.liquid_level) * 100.0, 2)),
+        final_level_pct_scale: round(reading.truth_scale_level * 100.0, 2),
         volume_ml_scale: round(volume_ml, 1),
         predicted_volume_ml: round(f64::from(status.poured_volume_ml), 1),
         spill_ml: round(f64::from(reading.truth_spill_ml), 2),
@@ -360,17 +413,27 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         pour_time_s: round(f64::from(status.pour_time_ms) / 1000.0, 3),
         wall_time_s: round(started.elapsed().as_secs_f64(), 2),
         sim_time_s: round(reading.time_ns as f64 * 1e-9, 3),
-        max_tilt_deg: round(watch.max_tilt_rad.to_degrees(), 2),
-        upright: f64::from(reading.truth_tilt_rad).abs().to_degrees() < 1.0,
+        max_tilt_deg: round(f64::from(status.max_tilt_rad).to_degrees(), 2),
+        upright: upright(&status),
         outcome,
         seed: p.seed,
         realtime: p.realtime,
+        level_settled: status.stage() == Some(Stage::Finished) && status.level_settled(),
+        frame_rate_hz: watch.schedule.map(|s| s.frame_rate_hz),
+        perception_latency_ms: watch
+            .schedule
+            .map(|s| s.perception_latency_ns as f64 / 1e6),
     })
 }
 
 fn round(value: f64, digits: i32) -> f64 {
     let k = 10f64.powi(digits);
     (value * k).round() / k
+}
+
+/// The can is upright by the robot's own measurement in `status`.
+fn upright(status: &ControllerStatus) -> bool {
+    f64::from(status.tilt_rad).abs() < UPRIGHT_RAD
 }
 
 /// Another live `pour` cell on the same instance would share its services.
@@ -409,28 +472,44 @@ fn refuse_if_running(instance: &Instance) -> Result<()> {
 /// What the launcher has seen so far.
 #[derive(Debug, Default)]
 struct Watch {
+    schedule: Option<Schedule>,
+    /// The robot's clock as last reported by rt-control, ns.
+    clock_ns: u64,
     status: Option<ControllerStatus>,
     scale: Option<ScaleReading>,
     /// Estimates by capture time, newest last (a few seconds' worth).
     estimates: std::collections::VecDeque<LevelEstimate>,
-    finished_at_ns: Option<u64>,
+    /// The scale at (or just after) the controller's `Finished`.
     final_reading: Option<ScaleReading>,
-    max_tilt_rad: f64,
+    /// Scale readings that came in before the `Finished` status did (the
+    /// two services are not ordered with each other).
+    early_readings: std::collections::VecDeque<ScaleReading>,
 }
+
+/// Scale readings kept while the controller's end is not yet known (a few
+/// seconds at 100 Hz).
+const READINGS_KEPT: usize = 512;
 
 impl Watch {
     fn status_seen(&mut self, s: ControllerStatus) {
         self.status = Some(s);
+        self.pick_final_reading();
     }
 
     /// A new request went out: forget how the last one ended.
     fn restart(&mut self) {
         self.status = None;
-        self.finished_at_ns = None;
+        self.final_reading = None;
+    }
+
+    /// The controller's `Finished` status, once it has come.
+    fn finished(&self) -> Option<ControllerStatus> {
+        self.status
+            .filter(|s| s.stage() == Some(Stage::Finished))
     }
 
     /// Perception has shown a present, transparent container in every
-    /// estimate of the last `steady_ns` of sim time.
+    /// estimate of the last `steady_ns` of robot time.
     fn glass_seen_since(&self, steady_ns: u64) -> bool {
         let Some(newest) = self.estimates.back() else {
             return false;
@@ -441,7 +520,7 @@ impl Watch {
             .iter()
             .filter(|e| e.capture_time_ns >= from)
             .collect();
-        recent.len() >= 10
+        recent.len() >= GLASS_STEADY_FRAMES
             && recent
                 .iter()
                 .all(|e| e.container_present && e.container_transparent)
@@ -452,11 +531,27 @@ impl Watch {
     }
 
     fn scale_seen(&mut self, r: ScaleReading) {
-        self.max_tilt_rad = self.max_tilt_rad.max(f64::from(r.truth_tilt_rad));
         self.scale = Some(r);
-        if self.finished_at_ns.is_none() && self.finished() {
-            self.finished_at_ns = Some(r.time_ns);
+        if self.early_readings.len() >= READINGS_KEPT {
+            self.early_readings.pop_front();
         }
+        self.early_readings.push_back(r);
+        self.pick_final_reading();
+    }
+
+    /// The first reading at or after the controller's end.
+    fn pick_final_reading(&mut self) {
+        if self.final_reading.is_some() {
+            return;
+        }
+        let Some(end_ns) = self.finished().map(|s| s.time_ns) else {
+            return;
+        };
+        self.final_reading = self
+            .early_readings
+            .iter()
+            .find(|r| r.time_ns >= end_ns)
+            .copied();
     }
 
     fn estimate_seen(&mut self, e: LevelEstimate) {
@@ -466,33 +561,16 @@ impl Watch {
         self.estimates.push_back(e);
     }
 
-    fn finished(&self) -> bool {
-        self.status
-            .is_some_and(|s| s.stage() == Some(Stage::Finished))
-    }
-
-    fn finished_at_s(&self) -> Option<f64> {
-        self.finished_at_ns.map(|ns| ns as f64 * 1e-9)
-    }
-
     fn sim_time_s(&self) -> f64 {
-        self.scale.map_or(0.0, |r| r.time_ns as f64 * 1e-9)
-    }
-
-    /// The newest valid estimate captured at least `VISION_MARGIN_NS`
-    /// before `time_ns`: in lockstep it has surely arrived by then.
-    fn final_vision_pct(&self, time_ns: u64) -> Option<f64> {
-        self.estimates
-            .iter()
-            .rev()
-            .find(|e| e.level_valid() && e.capture_time_ns + VISION_MARGIN_NS <= time_ns)
-            .map(|e| round(f64::from(e.liquid_level) * 100.0, 2))
+        self.clock_ns as f64 * 1e-9
     }
 
     fn print_progress(&self, interactive: bool) {
         let Some(s) = self.status else { return };
         let stage = s.stage().map_or("?", Stage::name);
-        let scale = self.scale.map_or(0.0, |r| f64::from(r.truth_level) * 100.0);
+        let scale = self
+            .scale
+            .map_or(0.0, |r| r.truth_scale_level * 100.0);
         let line = format!(
             "t {:6.2} s  {:<13} tilt {:5.1} deg  level {:5.1} %  foam top {:5.1} %  scale {:5.1} %  spill {:4.1} ml",
             self.sim_time_s(),

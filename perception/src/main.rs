@@ -12,11 +12,11 @@ struct Args {
     /// Shared-memory namespace of the pour cell (`pour/<instance>/...`).
     #[arg(long, default_value = "pour")]
     instance: String,
-    /// Focal length of the camera in pixels of the frames it sends (a D435
-    /// colour stream at 640x480: about 615). The principal point is taken
-    /// at the image centre.
-    #[arg(long, default_value_t = 615.0)]
-    focal_px: f32,
+    /// Focal length of the camera in pixels of the frames it sends, instead
+    /// of the one each frame reports (its calibration). Without it a frame
+    /// that reports none is refused.
+    #[arg(long)]
+    focal_px: Option<f32>,
 }
 
 fn main() -> ExitCode {

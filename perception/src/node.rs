@@ -3,7 +3,7 @@
 
 use crate::container::Intrinsics;
 use crate::{Estimator, Rgb8};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{Instance, SequenceCheck, Validate};
@@ -12,8 +12,9 @@ use std::time::{Duration, Instant};
 /// How long to block on the wake-up event before looking at signals again.
 const WAIT: Duration = Duration::from_millis(100);
 
-/// Runs until SIGTERM or SIGINT.
-pub fn run(instance: &str, focal_px: f32) -> Result<()> {
+/// Runs until SIGTERM or SIGINT. `focal_px` overrides the focal length the
+/// frames report.
+pub fn run(instance: &str, focal_px: Option<f32>) -> Result<()> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("perception")?;
@@ -63,13 +64,23 @@ pub fn run(instance: &str, focal_px: f32) -> Result<()> {
         let Some(image) = Rgb8::new(w, h, frame.pixels()) else {
             continue;
         };
-        let estimator = estimator.get_or_insert_with(|| {
-            Estimator::new().with_intrinsics(Intrinsics {
+        if estimator.is_none() {
+            let focal_px = focal_px.unwrap_or(frame.focal_px);
+            if focal_px <= 0.0 {
+                bail!(
+                    "frame {} reports no focal length and none was given (--focal-px)",
+                    frame.seq
+                );
+            }
+            estimator = Some(Estimator::new().with_intrinsics(Intrinsics {
                 focal_px,
-                cx_px: w as f32 / 2.0,
-                cy_px: h as f32 / 2.0,
-            })
-        });
+                cx_px: frame.cx_px,
+                cy_px: frame.cy_px,
+            }));
+        }
+        let Some(estimator) = estimator.as_mut() else {
+            continue;
+        };
         let mut estimate = estimator.estimate(&image, frame.seq, frame.capture_time_ns);
         drop(frame);
         estimate.processing_time_us =

@@ -1,14 +1,19 @@
 //! The control process's loop: woken by the robot's tick, reads the newest
 //! arm state, estimate and request, steps the controller, and answers with
-//! the joint command for that tick. Everything is set up before the loop;
-//! inside it nothing allocates, and it blocks only on the tick's event.
+//! the joint command for that tick. Estimates are used when the cell's
+//! schedule (published by the clock's owner) says they may be: in lockstep
+//! at their due tick, in real time on arrival. Everything is set up before
+//! the loop; inside it nothing allocates, and it blocks only on the tick's
+//! event.
 
 use anyhow::{anyhow, Context, Result};
 use iceoryx2::prelude::*;
-use rt_control::{q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs};
+use rt_control::{
+    q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs, PendingEstimates,
+};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{
-    ArmCommand, Instance, InvalidSample, LevelEstimate, SequenceCheck, Stage, Validate,
+    ArmCommand, Instance, InvalidSample, LevelEstimate, Schedule, SequenceCheck, Stage, Validate,
     LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
 };
 use std::time::{Duration, Instant};
@@ -30,6 +35,9 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("rt-control")?;
+    // Before the arm state: the clock's owner starts ticking once we
+    // listen, and its schedule is already in the service's history.
+    let schedules = instance.schedule(&node)?.subscriber_builder().create()?;
     let states = instance.arm_state(&node)?.subscriber_builder().create()?;
     let commands = instance.arm_command(&node)?.publisher_builder().create()?;
     let estimates = instance
@@ -55,6 +63,8 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     let mut ticks = SequenceCheck::new();
     let mut frames = SequenceCheck::new();
     let mut estimate: Option<LevelEstimate> = None;
+    let mut pending = PendingEstimates::new();
+    let mut schedule: Option<Schedule> = None;
     let mut hold_joints: Option<[f64; 7]> = None;
     let mut refused = Refused::default();
     let mut stopping: Option<Instant> = None;
@@ -87,16 +97,29 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
         }
         let Some(state) = state else { continue };
         last_tick_at = Instant::now();
+        while let Some(sample) = schedules.receive().context("receiving the schedule")? {
+            match sample.validate() {
+                Ok(()) => schedule = Some(*sample),
+                Err(why) => refused.schedule(why),
+            }
+        }
         while let Some(sample) = estimates.receive().context("receiving an estimate")? {
             match sample
                 .validate()
                 .and_then(|()| frames.accept(sample.frame_seq))
             {
-                Ok(()) => estimate = Some(*sample),
+                Ok(()) => {
+                    if !pending.push(*sample) {
+                        refused.overrun();
+                    }
+                }
                 // Counted here, reported when the process ends: no
                 // printing inside the 1 kHz cycle.
                 Err(why) => refused.estimate(why),
             }
+        }
+        if let Some(usable) = pending.take_usable(schedule.as_ref(), state.time_ns) {
+            estimate = Some(usable);
         }
         let mut request = None;
         while let Some(sample) = requests.receive().context("receiving a request")? {
@@ -154,8 +177,12 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
 struct Refused {
     estimates: u64,
     requests: u64,
+    schedules: u64,
+    /// Estimates dropped unused because newer ones piled up behind them.
+    overruns: u64,
     last_estimate: Option<InvalidSample>,
     last_request: Option<InvalidSample>,
+    last_schedule: Option<InvalidSample>,
 }
 
 impl Refused {
@@ -167,6 +194,15 @@ impl Refused {
     fn request(&mut self, why: InvalidSample) {
         self.requests += 1;
         self.last_request = Some(why);
+    }
+
+    fn schedule(&mut self, why: InvalidSample) {
+        self.schedules += 1;
+        self.last_schedule = Some(why);
+    }
+
+    fn overrun(&mut self) {
+        self.overruns += 1;
     }
 }
 
@@ -182,6 +218,18 @@ impl Drop for Refused {
             eprintln!(
                 "rt-control: refused {} requests (last: {why})",
                 self.requests
+            );
+        }
+        if let Some(why) = self.last_schedule {
+            eprintln!(
+                "rt-control: refused {} schedules (last: {why}); estimates were used on arrival",
+                self.schedules
+            );
+        }
+        if self.overruns > 0 {
+            eprintln!(
+                "rt-control: dropped {} estimates that arrived faster than they could be used",
+                self.overruns
             );
         }
     }

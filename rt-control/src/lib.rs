@@ -20,6 +20,7 @@ pub mod config;
 pub mod controller;
 pub mod joint;
 pub mod level_filter;
+pub mod pending_estimates;
 pub mod pour_law;
 pub mod shaper;
 
@@ -28,4 +29,5 @@ pub use config::{ConfigError, ControllerConfig, LoadError};
 pub use controller::{Controller, Inputs, Outputs, TICK_S};
 pub use joint::{q7_from_tilt, tilt_from_q7, UPRIGHT_Q7_RAD};
 pub use level_filter::{LevelFilter, LevelFit, LEVEL_FILTER_CAPACITY};
+pub use pending_estimates::{PendingEstimates, PENDING_CAPACITY};
 pub use shaper::{ShaperLimits, TiltShaper};

@@ -1,9 +1,12 @@
 //! The `pour-sim` process: the simulated robot, camera and scale of one pour
 //! cell, over iceoryx2. It is the robot's clock: every 1 ms of sim time it
 //! publishes the arm state, wakes rt-control and waits for its command, as a
-//! Franka does over FCI. In lockstep it also waits for perception's estimate
-//! of each frame, so that a run is deterministic under its seed and as fast
-//! as the three processes allow.
+//! Franka does over FCI. It publishes the cell's [`Schedule`] before its
+//! first tick and keeps to it: in lockstep it hands each frame to
+//! perception when it is exposed, ticks and renders on while perception
+//! works, and waits for the estimate where the schedule says it is due
+//! (and before the next frame goes out), so that a run is deterministic
+//! under its seed and both cores work.
 
 use crate::arm::{Arm, POUR_JOINT};
 use crate::container::Container;
@@ -16,19 +19,10 @@ use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
 use shared_types::{
-    ArmCommand, ArmState, CameraFrame, FrameHeader, Instance, ScaleReading, Validate,
-    LAYOUT_VERSION, NS_PER_MS,
+    ArmCommand, ArmState, CameraFrame, FrameHeader, Instance, ScaleReading, Schedule, Validate,
+    LAYOUT_VERSION,
 };
 use std::time::{Duration, Instant};
-
-/// How the sim keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Clock {
-    /// As fast as the cell allows, waiting for every command and estimate.
-    Lockstep,
-    /// At wall-clock rate; a command that misses its 1 ms is lost.
-    Realtime,
-}
 
 /// What one pour-sim run simulates.
 #[derive(Debug, Clone)]
@@ -39,25 +33,18 @@ pub struct CellConfig {
     pub camera: CameraConfig,
     pub perturbation: Perturbation,
     pub seed: u64,
-    pub clock: Clock,
-    /// Camera frame period, ms of sim time (60 Hz: 16.67).
-    pub frame_period_ms: f64,
-    /// From exposure to the frame reaching perception, ms of sim time.
-    pub camera_latency_ms: u64,
+    /// Ticks, frames (at the camera file's rate), latency and clock.
+    pub schedule: Schedule,
     /// Scripted changes of the scene.
     pub scenario: Scenario,
 }
 
-/// Lockstep: how long to wait for a peer before counting it as missing.
-const LOCKSTEP_COMMAND_WAIT: Duration = Duration::from_millis(250);
-const LOCKSTEP_ESTIMATE_WAIT: Duration = Duration::from_secs(2);
-/// Real time: the least a controller gets to answer one tick.
-const REALTIME_ANSWER_BUDGET: Duration = Duration::from_micros(800);
 /// How long the peers get to connect.
 const CONNECT_WAIT: Duration = Duration::from_secs(20);
 /// Scale readings every this many ticks (100 Hz).
 const SCALE_EVERY_TICKS: u64 = 10;
-/// Frames rendered but not yet delivered (latency / frame period + 1).
+/// Frames rendered but not yet handed over (real time: latency / frame
+/// period + 1; lockstep: one).
 const FRAMES_IN_FLIGHT: usize = 8;
 
 /// The renderer's view of a container.
@@ -97,11 +84,20 @@ pub fn scene_of(world: &World) -> Scene {
     }
 }
 
+/// A frame exposed and rendered, not yet handed to perception.
 struct PendingFrame {
-    deliver_tick: u64,
+    handover_tick: u64,
+    due_tick: u64,
     seq: u64,
     capture_time_ns: u64,
     pixels: Vec<u8>,
+}
+
+/// Lockstep: the frame perception works on, whose estimate is not in yet.
+#[derive(Debug, Clone, Copy)]
+struct Outstanding {
+    seq: u64,
+    due_tick: u64,
 }
 
 /// Runs the cell until SIGTERM or SIGINT.
@@ -116,6 +112,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let scale_topic = instance.scale_readings(&node)?;
     let wake_rt_topic = instance.wake_rt_control(&node)?;
     let wake_perception_topic = instance.wake_perception(&node)?;
+    let schedule_topic = instance.schedule(&node)?;
     let state_out = state_topic.publisher_builder().create()?;
     let commands = command_topic.subscriber_builder().create()?;
     let frames_out = frame_topic.publisher_builder().create()?;
@@ -124,6 +121,13 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let wake_rt = wake_rt_topic.notifier_builder().create()?;
     let wake_perception = wake_perception_topic.notifier_builder().create()?;
     let wake_me = instance.wake_sim(&node)?.listener_builder().create()?;
+    let schedule_out = schedule_topic.publisher_builder().create()?;
+    // Kept in the service's history: whoever connects later still reads it.
+    schedule_out
+        .send_copy(config.schedule)
+        .context("publishing the schedule")?;
+    let schedule = config.schedule;
+    let lockstep = schedule.lockstep();
 
     let build_world = |container: Option<Container>| {
         let mut world_config = WorldConfig::new(config.drink.clone(), container);
@@ -186,18 +190,23 @@ pub fn run(config: &CellConfig) -> Result<()> {
 
     let start = Instant::now();
     let mut next_frame = 0u64;
+    let mut outstanding: Option<Outstanding> = None;
     let mut last_command_q = arm.joint_positions_rad();
-    let mut perception_answering = true;
+    let mut perception = PerceptionWatch {
+        answering: true,
+        stop_requested: false,
+    };
     let mut reported_fault = false;
     let mut stop_requested = false;
     let mut tick = 0u64;
     loop {
         // `node.wait` consumes the termination request it reports: look at it
         // in one place and remember it.
+        stop_requested |= perception.stop_requested;
         if stop_requested || (tick.is_multiple_of(100) && node.wait(Duration::ZERO).is_err()) {
             return Ok(());
         }
-        let time_ns = tick * NS_PER_MS;
+        let time_ns = schedule.time_ns(tick);
         let state = ArmState {
             layout_version: LAYOUT_VERSION,
             faults: arm.fault_bits(),
@@ -214,12 +223,13 @@ pub fn run(config: &CellConfig) -> Result<()> {
             .context("publishing the arm state")?;
         wake_rt.notify().context("waking rt-control")?;
 
-        let tick_deadline = match config.clock {
-            Clock::Lockstep => Instant::now() + LOCKSTEP_COMMAND_WAIT,
+        let tick_deadline = if lockstep {
+            Instant::now() + Schedule::LOCKSTEP_COMMAND_WAIT
+        } else {
             // Each packet gives the controller most of a cycle, even when
             // the sim runs late (a frame was rendered in this tick).
-            Clock::Realtime => (start + Duration::from_micros((tick + 1) * 1000 - 100))
-                .max(Instant::now() + REALTIME_ANSWER_BUDGET),
+            (start + Duration::from_micros((tick + 1) * 1000 - 100))
+                .max(Instant::now() + Schedule::REALTIME_ANSWER_BUDGET)
         };
         match wait_command(&commands, &wake_me, tick, tick_deadline)? {
             Some(command) => {
@@ -257,9 +267,8 @@ pub fn run(config: &CellConfig) -> Result<()> {
             _ => {}
         }
 
-        // Camera: expose now, deliver after the camera's latency.
-        let frame_tick = (next_frame as f64 * config.frame_period_ms).round() as u64;
-        if tick >= frame_tick {
+        // Camera: expose (render) now; hand over when the schedule says.
+        if tick >= schedule.frame_tick(next_frame) {
             if let Some(mut pixels) = free.pop() {
                 let view = if !world.container_present() {
                     &mut empty_table
@@ -270,7 +279,8 @@ pub fn run(config: &CellConfig) -> Result<()> {
                 };
                 view.render(&scene_of(&world), &mut pixels);
                 pending.push_back(PendingFrame {
-                    deliver_tick: tick + config.camera_latency_ms,
+                    handover_tick: schedule.frame_handover_tick(tick),
+                    due_tick: schedule.estimate_due_tick(tick),
                     seq: next_frame,
                     capture_time_ns: time_ns,
                     pixels,
@@ -278,35 +288,28 @@ pub fn run(config: &CellConfig) -> Result<()> {
             }
             next_frame += 1;
         }
-        while pending.front().is_some_and(|f| f.deliver_tick <= tick) {
+        while pending.front().is_some_and(|f| f.handover_tick <= tick) {
             let Some(frame) = pending.pop_front() else {
                 break;
             };
+            // Perception gets one frame at a time: it never has to drop one,
+            // and every estimate lands where the schedule says.
+            if let Some(previous) = outstanding.take() {
+                perception.wait(&estimates, &wake_me, &node, previous.seq)?;
+            }
             publish_frame(&frames_out, &frame, (width, height), focal_px)?;
             wake_perception.notify().context("waking perception")?;
-            if config.clock == Clock::Lockstep {
-                // A perception that missed one frame's deadline is not waited
-                // for again until it answers: the pour (and its safe stop)
-                // goes on in sim time instead of crawling.
-                let wait = if perception_answering {
-                    LOCKSTEP_ESTIMATE_WAIT
-                } else {
-                    Duration::ZERO
-                };
-                let answered =
-                    wait_estimate(&estimates, &wake_me, frame.seq, Instant::now() + wait)?;
-                if !answered && perception_answering {
-                    stop_requested = node.wait(Duration::ZERO).is_err();
-                    if !stop_requested {
-                        eprintln!(
-                            "pour-sim: perception did not answer frame {} in time; going on without it",
-                            frame.seq
-                        );
-                    }
-                }
-                perception_answering = answered;
+            if lockstep {
+                outstanding = Some(Outstanding {
+                    seq: frame.seq,
+                    due_tick: frame.due_tick,
+                });
             }
             free.push(frame.pixels);
+        }
+        if let Some(due) = outstanding.filter(|o| o.due_tick <= tick) {
+            perception.wait(&estimates, &wake_me, &node, due.seq)?;
+            outstanding = None;
         }
 
         if tick.is_multiple_of(SCALE_EVERY_TICKS) {
@@ -315,7 +318,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
                 .context("publishing the scale")?;
         }
         tick += 1;
-        if config.clock == Clock::Realtime {
+        if !lockstep {
             let due = start + Duration::from_millis(tick);
             let now = Instant::now();
             if due > now {
@@ -355,6 +358,44 @@ fn wait_command(
         {
             return Ok(None);
         }
+    }
+}
+
+/// Lockstep's view of perception: whether it answers in time.
+struct PerceptionWatch {
+    /// A perception that missed one frame's deadline is not waited for
+    /// again until it answers: the pour (and its safe stop) goes on in sim
+    /// time instead of crawling.
+    answering: bool,
+    /// A wait cut short by SIGTERM or SIGINT.
+    stop_requested: bool,
+}
+
+impl PerceptionWatch {
+    /// Waits (wall time) for the estimate of frame `seq`.
+    fn wait(
+        &mut self,
+        estimates: &Sub<shared_types::LevelEstimate>,
+        wake: &Listener,
+        node: &Node<ipc::Service>,
+        seq: u64,
+    ) -> Result<()> {
+        let wait = if self.answering {
+            Schedule::LOCKSTEP_ESTIMATE_WAIT
+        } else {
+            Duration::ZERO
+        };
+        let answered = wait_estimate(estimates, wake, seq, Instant::now() + wait)?;
+        if !answered && self.answering {
+            self.stop_requested = node.wait(Duration::ZERO).is_err();
+            if !self.stop_requested {
+                eprintln!(
+                    "pour-sim: perception did not answer frame {seq} in time; going on without it"
+                );
+            }
+        }
+        self.answering = answered;
+        Ok(())
     }
 }
 

@@ -1,10 +1,16 @@
 //! The cell in one thread. Not the product path (that is four processes):
 //! a diagnostic that shows every tick, for tuning and for finding out why a
-//! pour went wrong.
+//! pour went wrong. It keeps the cell's [`Schedule`] exactly as pour-sim
+//! and rt-control do (the same frame ticks, the same moment each estimate
+//! becomes usable, through rt-control's own [`PendingEstimates`]), so a
+//! twin run and a four-process run of the same seed pour alike.
 
-use perception::{Estimator, Rgb8};
-use rt_control::{q7_from_tilt, Controller, ControllerConfig, Inputs, Outputs};
-use shared_types::{FixedName, LevelEstimate, PourRequest, Stage};
+use perception::{Estimator, Intrinsics, Rgb8};
+use rt_control::{
+    q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs, PendingEstimates,
+};
+use shared_types::schedule::{DEFAULT_PERCEPTION_LATENCY_MS, MAX_POUR_SIM_S};
+use shared_types::{Clock, FixedName, PourRequest, Schedule, Stage};
 use sim::arm::{Arm, POUR_JOINT};
 use sim::cell::{container_look, scene_of};
 use sim::container::Container;
@@ -31,14 +37,20 @@ pub struct Sample {
 #[derive(Debug, Clone)]
 pub struct TwinRun {
     pub outcome: String,
+    /// The simulator's level when the controller finished (truth).
     pub final_level: f64,
+    /// The controller's last valid estimate when it finished.
     pub final_vision: f32,
     pub spill_ml: f64,
     pub pour_time_s: f64,
     pub trace: Vec<Sample>,
 }
 
-/// Runs one pour in-process.
+/// Ticks between two trace samples (100 ms).
+const TRACE_EVERY_TICKS: u64 = 100;
+
+/// Runs one pour in-process, until the controller finishes or the
+/// launcher's sim-time limit.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     drink: &str,
@@ -56,10 +68,17 @@ pub fn run(
     let mut world = World::new(wc).expect("world");
     let look = container.as_ref().map(container_look);
     let camera = camera.perturbed(perturb);
+    let schedule = Schedule::new(
+        Clock::Lockstep,
+        camera.image.frame_rate_hz,
+        DEFAULT_PERCEPTION_LATENCY_MS,
+    )
+    .expect("the camera file's frame rate");
     let mut renderer = Renderer::new(&camera, look.as_ref(), seed);
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let (w, h) = renderer.size();
-    let mut estimator = Estimator::new().with_intrinsics(perception::Intrinsics {
+    // As pour-sim's frame header reports them.
+    let mut estimator = Estimator::new().with_intrinsics(Intrinsics {
         focal_px: camera.image.focal_px as f32,
         cx_px: w as f32 / 2.0,
         cy_px: h as f32 / 2.0,
@@ -67,26 +86,26 @@ pub fn run(
     let mut controller = Controller::new(config).expect("config");
     let mut outputs = Outputs::default();
     let mut arm = Arm::new();
-    let mut pending: std::collections::VecDeque<(u64, LevelEstimate)> = Default::default();
+    let mut pending = PendingEstimates::new();
     let mut latest = None;
     let mut trace = Vec::new();
     let mut next_frame = 0u64;
-    let mut finished_at = None;
-    let latency_ticks = 25;
     let name = |s: &str| FixedName::new(s).expect("name");
-    for tick in 0..240_000u64 {
-        let time_ns = tick * 1_000_000;
-        while pending.front().is_some_and(|(t, _)| *t <= tick) {
-            latest = pending.pop_front().map(|(_, e)| e);
+    let last_tick = (MAX_POUR_SIM_S * 1e9) as u64 / schedule.tick_ns;
+    for tick in 0..last_tick {
+        let time_ns = schedule.time_ns(tick);
+        if let Some(usable) = pending.take_usable(Some(&schedule), time_ns) {
+            latest = Some(usable);
         }
         let request =
-            (tick == 1).then(|| PourRequest::pour(1, target as f32, name("x"), name("y")));
+            (tick == 0).then(|| PourRequest::pour(1, target as f32, name("x"), name("y")));
         let inputs = Inputs {
             time_ns,
-            tilt_rad: arm.tilt_rad(),
+            tilt_rad: tilt_from_q7(arm.joint_positions_rad()[POUR_JOINT]),
             arm_faults: arm.fault_bits(),
             estimate: latest,
             request,
+            refused_request: None,
         };
         let stage_before = controller.stage();
         controller.step(&inputs, &mut outputs);
@@ -101,9 +120,8 @@ pub fn run(
             );
         }
         arm.command(q7_from_tilt(outputs.tilt_cmd_rad));
-        let _ = POUR_JOINT;
         world.step(1e-3, arm.tilt_rad());
-        if tick >= (next_frame as f64 * 1000.0 / 60.0).round() as u64 {
+        if tick >= schedule.frame_tick(next_frame) {
             renderer.render(&scene_of(&world), &mut frame);
             let e = estimator.estimate(
                 &Rgb8::new(w, h, &frame).expect("frame"),
@@ -111,9 +129,7 @@ pub fn run(
                 time_ns,
             );
             if let Some(dir) = std::env::var_os("TWIN_DUMP_JUMPS") {
-                let previous = pending
-                    .back()
-                    .map_or(e.liquid_level, |(_, p)| p.liquid_level);
+                let previous = latest.map_or(e.liquid_level, |p| p.liquid_level);
                 if (e.liquid_level - previous).abs() > 0.05 {
                     let path = std::path::Path::new(&dir).join(format!("frame-{next_frame}.rgb"));
                     let _ = std::fs::write(&path, &frame);
@@ -124,10 +140,10 @@ pub fn run(
                     );
                 }
             }
-            pending.push_back((tick + latency_ticks, e));
+            pending.push(e);
             next_frame += 1;
         }
-        if tick % 100 == 0 {
+        if tick % TRACE_EVERY_TICKS == 0 {
             trace.push(Sample {
                 time_s: tick as f64 * 1e-3,
                 stage: controller.stage(),
@@ -140,19 +156,14 @@ pub fn run(
                 spill_ml: world.spill_ml(),
             });
         }
-        if controller.stage() == Stage::Finished && finished_at.is_none() {
-            finished_at = Some(tick);
-        }
-        if finished_at.is_some_and(|t| {
-            tick > t + 3000 && world.foam_top_fraction() - world.level_fraction() < 0.003
-        }) {
+        if controller.stage() == Stage::Finished {
             break;
         }
     }
     TwinRun {
         outcome: controller.outcome().name().to_string(),
         final_level: world.level_fraction(),
-        final_vision: latest.map_or(0.0, |e| e.liquid_level),
+        final_vision: outputs.status.liquid_level,
         spill_ml: world.spill().missed_ml + world.spill().overflow_ml,
         pour_time_s: f64::from(outputs.status.pour_time_ms) / 1000.0,
         trace,

@@ -2,7 +2,9 @@
 //! Started by `pour sim`; see `--help`.
 
 use clap::Parser;
-use sim::cell::{self, CellConfig, Clock};
+use shared_types::schedule::DEFAULT_PERCEPTION_LATENCY_MS;
+use shared_types::{Clock, Schedule};
+use sim::cell::{self, CellConfig};
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::perturb::Perturbation;
@@ -32,19 +34,28 @@ struct Args {
     /// Run at wall-clock rate instead of lockstep.
     #[arg(long)]
     realtime: bool,
-    /// From exposure to the frame reaching perception, ms.
-    #[arg(long, default_value_t = 25)]
-    camera_latency_ms: u64,
+    /// From a frame's exposure until its estimate is published, ms (in real
+    /// time: until the frame reaches perception, whose own time adds to it).
+    #[arg(long, alias = "camera-latency-ms", default_value_t = DEFAULT_PERCEPTION_LATENCY_MS)]
+    perception_latency_ms: u64,
     /// Camera placement (the paper's locations 1-3; see --list).
     #[arg(long, default_value = "1")]
     camera: String,
     /// Scripted changes of the scene (see --list).
     #[arg(long, default_value = "plain")]
     scenario: String,
-    /// List drinks, containers and scenarios, then exit.
+    /// Check the request against the data files (one line naming what is
+    /// known when a name is not), then exit without simulating.
+    #[arg(long)]
+    check: bool,
+    /// List drinks, containers, cameras and scenarios, then exit.
     #[arg(long)]
     list: bool,
 }
+
+/// Exit status for a request the data files cannot serve (an unknown
+/// name, a bad data file): the launcher relays the one line and stops.
+const EXIT_BAD_REQUEST: u8 = 2;
 
 fn main() -> ExitCode {
     let args = Args::parse();
@@ -57,7 +68,18 @@ fn main() -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
-    match run(args) {
+    let check_only = args.check;
+    let config = match cell_config(args) {
+        Ok(config) => config,
+        Err(e) => {
+            eprintln!("pour-sim: {e:#}");
+            return ExitCode::from(EXIT_BAD_REQUEST);
+        }
+    };
+    if check_only {
+        return ExitCode::SUCCESS;
+    }
+    match cell::run(&config) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("pour-sim: {e:#}");
@@ -66,22 +88,27 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: Args) -> anyhow::Result<()> {
-    let config = CellConfig {
+/// The cell the arguments ask for, every name checked against the data files.
+fn cell_config(args: Args) -> anyhow::Result<CellConfig> {
+    let camera = CameraConfig::load(&args.camera)?.perturbed(args.perturb);
+    let clock = if args.realtime {
+        Clock::Realtime
+    } else {
+        Clock::Lockstep
+    };
+    let schedule = Schedule::new(
+        clock,
+        camera.image.frame_rate_hz,
+        args.perception_latency_ms,
+    )?;
+    Ok(CellConfig {
         instance: args.instance,
         drink: Drink::load(&args.drink)?,
         container: Container::load(&args.container)?,
-        camera: CameraConfig::load(&args.camera)?.perturbed(args.perturb),
+        camera,
         perturbation: Perturbation::draw(args.perturb),
         seed: args.seed,
-        clock: if args.realtime {
-            Clock::Realtime
-        } else {
-            Clock::Lockstep
-        },
-        frame_period_ms: 1000.0 / 60.0,
-        camera_latency_ms: args.camera_latency_ms,
+        schedule,
         scenario: sim::scenario::Scenario::parse(&args.scenario)?,
-    };
-    cell::run(&config)
+    })
 }
