@@ -125,6 +125,18 @@ pub struct ControllerConfig {
     /// the foam above it reaches the target, not the liquid alone (under
     /// a long-lived head the difference is a few % of the glass).
     pub foam_liquid_fraction: f64,
+    /// Upright after a pour (Settling), the least time before the level may
+    /// count as settled, ms (3000: the liquid in flight from the lip and the
+    /// drips off the can land within it; the launcher waited 3 s).
+    pub settle_min_ms: u64,
+    /// Longest Settling, ms (60000: the launcher's old cap; a beer's head
+    /// can stand for minutes, and the pour must end): the pour then
+    /// finishes without `FLAG_LEVEL_SETTLED`.
+    pub settle_max_ms: u64,
+    /// A head no taller than this is gone for Settling, fraction (0.0025:
+    /// a quarter of `head_seen`, as in the wait to observe; under a pixel
+    /// row, ~0.3 % of a cup).
+    pub settle_head_max: f64,
     /// Shaper velocity limit, rad/s (1.2: 46 % of joint 7's 2.61; 55 deg in
     /// about a second, gentle on the liquid in the can).
     pub velocity_limit_rad_s: f64,
@@ -171,6 +183,9 @@ impl Default for ControllerConfig {
             foam_settle_wait_ms: 8000,
             head_seen: 0.01,
             foam_liquid_fraction: 0.1,
+            settle_min_ms: 3000,
+            settle_max_ms: 60_000,
+            settle_head_max: 0.0025,
             velocity_limit_rad_s: 1.2,
             acceleration_limit_rad_s2: 6.0,
             jerk_limit_rad_s3: 300.0,
@@ -346,6 +361,15 @@ impl ControllerConfig {
         check_ms("foam_settle_wait_ms", self.foam_settle_wait_ms, 0, 120_000)?;
         check("head_seen", self.head_seen, 0.0, 0.2)?;
         check("foam_liquid_fraction", self.foam_liquid_fraction, 0.0, 0.5)?;
+        check_ms("settle_min_ms", self.settle_min_ms, 0, 60_000)?;
+        check_ms("settle_max_ms", self.settle_max_ms, 100, 600_000)?;
+        less(
+            "settle_min_ms",
+            self.settle_min_ms as f64,
+            "settle_max_ms",
+            self.settle_max_ms as f64,
+        )?;
+        check("settle_head_max", self.settle_head_max, 0.0, 0.1)?;
         check(
             "velocity_limit_rad_s",
             self.velocity_limit_rad_s,
@@ -457,6 +481,55 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn config_settle_keys_toml_works() {
+        let c = ControllerConfig::from_toml_str(
+            "settle_min_ms = 1000\nsettle_max_ms = 20000\nsettle_head_max = 0.01\n",
+        )
+        .unwrap();
+        assert_eq!(c.settle_min_ms, 1000);
+        assert_eq!(c.settle_max_ms, 20_000);
+        assert_eq!(c.settle_head_max, 0.01);
+        let d = ControllerConfig::default();
+        assert_eq!(
+            (d.settle_min_ms, d.settle_max_ms, d.settle_head_max),
+            (3000, 60_000, 0.0025)
+        );
+    }
+
+    #[test]
+    fn config_settle_keys_out_of_range_fails() {
+        for (text, bad_key) in [
+            ("settle_min_ms = 70000", "settle_min_ms"),
+            ("settle_max_ms = 50", "settle_max_ms"),
+            ("settle_max_ms = 700000", "settle_max_ms"),
+            ("settle_head_max = 0.2", "settle_head_max"),
+            ("settle_head_max = -0.01", "settle_head_max"),
+        ] {
+            match ControllerConfig::from_toml_str(text) {
+                Err(LoadError::Invalid(ConfigError::OutOfRange { key, .. })) => {
+                    assert_eq!(key, bad_key, "{text}")
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        let c = ControllerConfig {
+            settle_min_ms: 5000,
+            settle_max_ms: 4000,
+            ..ControllerConfig::default()
+        };
+        let error = c.validate().unwrap_err();
+        assert!(matches!(
+            error,
+            ConfigError::NotLess {
+                key: "settle_min_ms",
+                other: "settle_max_ms",
+                ..
+            }
+        ));
+        assert!(error.to_string().contains("settle_min_ms"), "{error}");
     }
 
     #[test]

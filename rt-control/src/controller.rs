@@ -1,38 +1,56 @@
 //! `Controller`: the pour state machine (the paper's Algorithm 1), called
 //! once per 1 ms robot tick with [`Controller::step`].
 //!
-//! Stages (`shared_types::Stage`):
-//! - `Idle`: hold upright, wait for a pour request.
-//! - `PrePour`: hold upright until perception shows a transparent container
-//!   with a valid level (then `InitialPour`, or `Finished`/`Done` at once if
-//!   the level is already at the target); no container or an opaque one seen
+//! Stages, in the order of `shared_types::Stage`; each is a variant of
+//! `stage::StageState` that carries its own timers and data:
+//! - `Idle`: upright, no request yet; a `Pour` request starts `PrePour`.
+//! - `PrePour`: upright until perception shows a transparent container with
+//!   a valid level: then `InitialPour`, or `Finished` with `Done`
+//!   (`ContainerFull`) at once if the level is already at the target
+//!   (nothing poured, so no `Settling`). No container or an opaque one seen
 //!   consistently for `prepour_timeout_ms` ends with `NoContainer` /
 //!   `OpaqueContainer`; no frame at all for `estimate_deadline_ms` with
 //!   `PerceptionTimeout`. PrePour always ends within twice its timeout.
-//! - `InitialPour`: shaped move to `initial_tilt_rad`, past the dead zone.
+//! - `InitialPour`: shaped move to `initial_tilt_rad`, past the dead zone;
+//!   `Pouring` once the shaper has settled there.
 //! - `Pouring`: the pour law ([`crate::pour_law`]), a PID on
 //!   `e = target - predicted level` in cascade form: `e` asks for a bounded
 //!   level rate and the tilt goal moves until the measured rate matches,
 //!   within `[pour_min_tilt, max_tilt]`; it holds on stale data.
-//! - `HoldForFoam`, also the wait-to-observe: at the target with a head
-//!   still seen, the can backs off until the outflow stops and waits (at
-//!   most `foam_settle_wait_ms`) for the head to come down, then finishes
-//!   or tops up once on what it then sees.
-//! - `HoldForFoam`: the foam top at the hold level (the target plus
-//!   `foam_headroom`, at most where foam nears the capacity; the paper's
-//!   rule, the target itself, with a headroom of 0) while the settled level
-//!   is below the target: the tilt stops increasing (held where the shaper
-//!   can stop); foam near the capacity backs it off a few degrees (which
-//!   stops the outflow); foam below the hold level resumes `Pouring`.
-//! - `Returning`: shaped move to upright; `Finished` when there.
+//! - `HoldForFoam`: entered from `InitialPour` or `Pouring` when the foam
+//!   top reaches the hold level (the target plus `foam_headroom`, at most
+//!   where foam nears the capacity; the paper's rule, the target itself,
+//!   with a headroom of 0) while the settled level is below the target: the
+//!   tilt stops increasing (held where the shaper can stop); foam near the
+//!   capacity backs it off a few degrees (which stops the outflow); foam
+//!   below the hold level resumes `Pouring`; the settled level at the target
+//!   with its rise stopped ends the pour as reached.
+//! - `SettleWait`, the paper's wait-to-observe: the target reached while a
+//!   head is still seen, once per pour: the can backs off to
+//!   `pour_min_tilt_rad` (the outflow stops) and waits, at most
+//!   `foam_settle_wait_ms`, for the head to come down; then the pour ends
+//!   as reached, or tops up once (`Pouring`) on what it then sees.
+//! - `Returning`: shaped move to upright. There, a pour that ended with
+//!   `Done`, `ContainerFull` or `CanEmpty` (liquid went into the glass)
+//!   goes to `Settling`, any other to `Finished`.
+//! - `Settling`: upright, waiting for the liquid in flight to land and the
+//!   head to settle. `Finished` with `FLAG_LEVEL_SETTLED` once
+//!   `settle_min_ms` has passed and a fresh frame shows no head (at most
+//!   `settle_head_max`) and a level steady; without the flag at
+//!   `settle_max_ms`, when no valid estimate came for
+//!   `estimate_deadline_ms`, or on an `Abort` (the outcome stays).
+//! - `Finished`: over; `outcome` says how it ended. The next `Pour`
+//!   request starts a new pour.
 //!
-//! In every pouring stage (`InitialPour`, `Pouring`, `HoldForFoam`), each tick:
-//! the container missing for `container_lost_ms` -> `ContainerLost`; no valid
-//! estimate for `estimate_deadline_ms` -> `PerceptionTimeout`; predicted
-//! settled level (the liquid plus the share of the foam that is liquid) +
-//! rate * lookahead at the target -> `Done` (`ContainerFull` when the
-//! capacity limit cut the target); at the largest tilt with no rise for
-//! `can_empty_timeout_ms` -> `CanEmpty`. Each of them returns the can upright.
+//! In `InitialPour`, `Pouring` and `HoldForFoam`, each tick (module
+//! `end_checks`): the container missing for `container_lost_ms` ->
+//! `ContainerLost`; no valid estimate for `estimate_deadline_ms` ->
+//! `PerceptionTimeout`; predicted settled level (the liquid plus the share
+//! of the foam that is liquid) + rate * lookahead at the target -> `Done`
+//! (`ContainerFull` when the capacity limit cut the target), or first
+//! `SettleWait`; at the largest tilt with no rise for
+//! `can_empty_timeout_ms` -> `CanEmpty`. `SettleWait` keeps the first two.
+//! Each of them returns the can upright.
 //!
 //! Safety rules that hold whatever the inputs:
 //! - While the newest valid estimate is older than `estimate_fresh_ms` the
@@ -42,31 +60,49 @@
 //! - The target is cut to `capacity_level - capacity_margin`.
 //! - Every setpoint comes out of the jerk-limited [`TiltShaper`], inside
 //!   `[0, max_tilt]` except where the shaper starts outside it.
-//! - An arm fault ends the motion at once (`RobotFault`, `motion_finished`);
-//!   the tick after the faults clear is a first tick again, which starts the
-//!   shaper where the arm is, so a new motion never jumps.
+//! - An arm fault ends the motion at once (`RobotFault`, `Finished`,
+//!   `motion_finished`) in any stage; the tick after the faults clear is a
+//!   first tick again, which starts the shaper where the arm is, so a new
+//!   motion never jumps.
 //!
 //! Requests: an `Abort` (whatever its id: a stop is never refused over a
-//! bookkeeping mismatch) returns an active pour upright with `Aborted`. A
-//! `Pour` while a pour is active or returning is ignored: the pour in
-//! progress is not disturbed, its id stays in the status, and the launcher
-//! aborts and waits for `Finished` before it asks again. A `Pour` with a
-//! target outside (0, 1] or an unknown kind ends at once with
-//! `InvalidRequest`, under that request's id.
+//! bookkeeping mismatch) returns a pour from `PrePour` to `SettleWait`
+//! upright with `Aborted`, and ends `Settling` at once with its outcome
+//! kept. A `Pour` while a pour is in progress (up to `Finished`) is
+//! ignored: the pour in progress is not disturbed, its id stays in the
+//! status, and the launcher aborts and waits for `Finished` before it asks
+//! again. A `Pour` with a target outside (0, 1] or an unknown kind, or a
+//! request the IPC loop refused ([`Inputs::refused_request`]), ends at once
+//! with `InvalidRequest` under that request's id when no pour is in
+//! progress.
 //!
 //! The status reports the outcome as soon as it is decided, during
-//! `Returning` too; `Finished` means upright. `estimate_age_ms` is
-//! `f32::MAX` while no valid estimate ever arrived.
+//! `Returning` and `Settling` too; `Finished` means upright, with the last
+//! valid estimate's levels (the final level by vision; settled when
+//! `FLAG_LEVEL_SETTLED` is set). `pour_time_ms` runs from the first tilt
+//! until upright. `estimate_age_ms` is `f32::MAX` while no valid estimate
+//! ever arrived.
+
+mod end_checks;
+mod frames;
+mod pour;
+mod pouring;
+mod stage;
+mod status;
+mod upright;
 
 use crate::can_model::CanModel;
 use crate::config::{ConfigError, ControllerConfig};
-use crate::level_filter::{LevelFilter, LevelFit};
+use crate::level_filter::LevelFit;
 use crate::pour_law::PourLaw;
 use crate::shaper::TiltShaper;
+use frames::Frames;
+use pour::Pour;
 use shared_types::{
     ControllerStatus, LevelEstimate, Outcome, PourRequest, RequestKind, Stage, LAYOUT_VERSION,
     NS_PER_MS,
 };
+use stage::StageState;
 
 /// The robot tick, s: libfranka and pour-sim call `step` every 1 ms.
 pub const TICK_S: f64 = 1e-3;
@@ -75,9 +111,15 @@ pub const TICK_S: f64 = 1e-3;
 /// integral must not jump.
 const MAX_STEP_S: f64 = 0.005;
 
-/// Within this of the largest tilt counts as "at the largest tilt", rad
-/// (1 degree).
-const AT_MAX_TILT_RAD: f64 = 0.017_453_292_519_943_295;
+/// The tilt goal of the upright stages, and of a pour that has just ended.
+const UPRIGHT_RAD: f64 = 0.0;
+
+/// A level rate below this (fraction/s) is a stopped rise: perception's
+/// noise on a still level, not liquid arriving.
+const STOPPED_RISE_RATE_PER_S: f64 = 0.002;
+/// Estimates the level fit must hold before it may end a pour or call a
+/// level settled.
+const MIN_SAMPLES_TO_STOP: usize = 3;
 
 /// What the controller reads at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +135,11 @@ pub struct Inputs {
     pub estimate: Option<LevelEstimate>,
     /// A newly received validated request, given for exactly one tick.
     pub request: Option<PourRequest>,
+    /// The id (non-zero; 0 is ignored) of a request that arrived this tick
+    /// and failed validation, given for exactly one tick: answered with
+    /// `InvalidRequest` when no pour is in progress. Taken before `request`,
+    /// so that of the two, a valid one arriving with it is the one that runs.
+    pub refused_request: Option<u64>,
 }
 
 /// What the controller writes at one tick.
@@ -141,27 +188,6 @@ enum Motion {
     Running,
 }
 
-/// What the newest camera frame showed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum FrameKind {
-    /// No frame yet.
-    None,
-    /// A transparent container with a valid level.
-    Valid,
-    NoContainer,
-    Opaque,
-    /// A transparent container without a valid level (no reference yet).
-    NoLevel,
-}
-
-/// In HoldForFoam, a liquid this close under the target (fraction of
-/// container height) with its rise stopped ends the pour as reached.
-const HOLD_DONE_TOLERANCE: f64 = 0.004;
-/// A level rate below this (fraction/s) is a stopped rise.
-const HOLD_DONE_RATE_PER_S: f64 = 0.002;
-/// Estimates the level fit must hold before it may end a pour.
-const MIN_SAMPLES_TO_STOP: usize = 3;
-
 /// The pour controller. Everything is allocated in [`Controller::new`];
 /// [`Controller::step`] allocates nothing, takes no lock and never blocks.
 #[derive(Debug, Clone)]
@@ -169,40 +195,17 @@ pub struct Controller {
     config: ControllerConfig,
     can: CanModel,
     shaper: TiltShaper,
-    filter: LevelFilter,
+    /// What perception has shown, and the level filter.
+    frames: Frames,
     motion: Motion,
-    stage: Stage,
-    outcome: Outcome,
-    request_id: u64,
-    /// Level the pour stops at: the request's, cut to the capacity limit.
-    target_level: f64,
-    /// The capacity limit cut the request's target.
-    target_cut: bool,
-    stage_since_ns: u64,
+    state: StageState,
+    /// The pour in progress, or the last one.
+    pour: Pour,
+    /// Robot clock at the previous tick, ns.
     last_time_ns: u64,
     next_status_ns: u64,
+    /// Tilt goal given to the shaper at the previous tick, rad.
     goal_rad: f64,
-    newest_frame_seq: Option<u64>,
-    newest_frame_capture_ns: Option<u64>,
-    newest_frame_kind: FrameKind,
-    last_valid: Option<LevelEstimate>,
-    /// Capture time of the first frame of the current run without container.
-    absent_since_ns: Option<u64>,
-    /// Capture time of the first frame of the current run of opaque frames.
-    opaque_since_ns: Option<u64>,
-    /// Integral of the level error, fraction * s.
-    law: PourLaw,
-    hold_goal_rad: f64,
-    last_backoff_ns: Option<u64>,
-    /// (since, level) of the current stretch at the largest tilt.
-    at_max_since: Option<(u64, f64)>,
-    /// Since when the can, backed off at the target, waits for a head.
-    settle_since_ns: Option<u64>,
-    /// This pour has waited for its head once (a top-up does not again).
-    settle_waited: bool,
-    pour_start_ns: Option<u64>,
-    pour_time_ms: f32,
-    max_tilt_reached_rad: f64,
 }
 
 impl Controller {
@@ -213,32 +216,13 @@ impl Controller {
             config,
             can: config.can,
             shaper: TiltShaper::new(config.shaper_limits(), TICK_S),
-            filter: LevelFilter::new(config.filter_window_ms),
+            frames: Frames::new(config.filter_window_ms),
             motion: Motion::FirstTick,
-            stage: Stage::Idle,
-            outcome: Outcome::Pending,
-            request_id: 0,
-            target_level: 0.0,
-            target_cut: false,
-            stage_since_ns: 0,
+            state: StageState::Idle,
+            pour: Pour::new(0),
             last_time_ns: 0,
             next_status_ns: 0,
             goal_rad: 0.0,
-            newest_frame_seq: None,
-            newest_frame_capture_ns: None,
-            newest_frame_kind: FrameKind::None,
-            last_valid: None,
-            absent_since_ns: None,
-            opaque_since_ns: None,
-            law: PourLaw::new(0.0),
-            hold_goal_rad: 0.0,
-            last_backoff_ns: None,
-            at_max_since: None,
-            settle_since_ns: None,
-            settle_waited: false,
-            pour_start_ns: None,
-            pour_time_ms: 0.0,
-            max_tilt_reached_rad: 0.0,
         })
     }
 
@@ -249,22 +233,22 @@ impl Controller {
 
     /// The current stage.
     pub fn stage(&self) -> Stage {
-        self.stage
+        self.state.stage()
     }
 
     /// How the last pour ended (`Pending` while none has).
     pub fn outcome(&self) -> Outcome {
-        self.outcome
+        self.pour.outcome
     }
 
     /// The request the controller works on, or worked on last (0: none).
     pub fn request_id(&self) -> u64 {
-        self.request_id
+        self.pour.request_id
     }
 
     /// Level the current pour stops at, fraction of container height.
     pub fn target_level(&self) -> f64 {
-        self.target_level
+        self.pour.target_level
     }
 
     /// The setpoint shaper (for inspection).
@@ -274,13 +258,13 @@ impl Controller {
 
     /// The level filter's current fit.
     pub fn level_fit(&self) -> Option<LevelFit> {
-        self.filter.fit()
+        self.frames.fit()
     }
 
     /// One robot tick: reads `inputs`, writes every field of `outputs`.
     pub fn step(&mut self, inputs: &Inputs, outputs: &mut Outputs) {
         let now = inputs.time_ns;
-        let stage_before = self.stage;
+        let stage_before = self.stage();
         if self.motion == Motion::FirstTick {
             self.shaper.reset(inputs.tilt_rad);
             self.goal_rad = inputs.tilt_rad;
@@ -291,14 +275,17 @@ impl Controller {
         self.last_time_ns = now;
 
         if let Some(estimate) = inputs.estimate {
-            self.ingest(&estimate);
+            self.frames.ingest(&estimate);
         }
 
         if inputs.arm_faults != 0 {
-            self.fault(inputs.request.as_ref(), now);
+            self.fault(inputs, now);
             outputs.tilt_cmd_rad = self.shaper.position_rad();
             outputs.motion_finished = true;
         } else {
+            if let Some(request_id) = inputs.refused_request {
+                self.refuse_request(request_id);
+            }
             if let Some(request) = inputs.request {
                 self.handle_request(&request, now);
             }
@@ -311,142 +298,102 @@ impl Controller {
         }
 
         if self.pouring_started() {
-            self.max_tilt_reached_rad = self.max_tilt_reached_rad.max(inputs.tilt_rad);
+            self.pour.max_tilt_rad = self.pour.max_tilt_rad.max(inputs.tilt_rad);
+            self.pour.update_clock(now);
         }
-        self.update_pour_time(now);
         self.write_status(inputs, outputs);
         // next_status_ns starts at 0: the first tick is due.
-        let due = self.stage != stage_before || now >= self.next_status_ns;
+        let due = self.stage() != stage_before || now >= self.next_status_ns;
         if due {
             self.next_status_ns = now.saturating_add(self.config.status_period_ms * NS_PER_MS);
         }
         outputs.status_due = due;
     }
 
-    /// Takes a frame in if it is new (a higher `frame_seq`); valid levels go
-    /// to the filter. A lower `frame_seq` captured after the newest frame is
-    /// a restarted perception: the filter starts again from it, so a
-    /// perception restart never blocks the controller.
-    fn ingest(&mut self, e: &LevelEstimate) {
-        let restarted = self.newest_frame_seq.is_some_and(|seq| e.frame_seq < seq)
-            && self
-                .newest_frame_capture_ns
-                .is_some_and(|c| e.capture_time_ns > c);
-        if restarted {
-            self.filter.clear();
-        } else if self.newest_frame_seq.is_some_and(|seq| e.frame_seq <= seq) {
-            return;
-        }
-        self.newest_frame_seq = Some(e.frame_seq);
-        self.newest_frame_capture_ns = Some(e.capture_time_ns);
-        let kind = if !e.container_present {
-            FrameKind::NoContainer
-        } else if !e.container_transparent {
-            FrameKind::Opaque
-        } else if !e.level_valid() {
-            FrameKind::NoLevel
-        } else {
-            FrameKind::Valid
-        };
-        self.newest_frame_kind = kind;
-        if kind == FrameKind::NoContainer {
-            self.absent_since_ns.get_or_insert(e.capture_time_ns);
-        } else {
-            self.absent_since_ns = None;
-        }
-        if kind == FrameKind::Opaque {
-            self.opaque_since_ns.get_or_insert(e.capture_time_ns);
-        } else {
-            self.opaque_since_ns = None;
-        }
-        if kind == FrameKind::Valid
-            && self.filter.push(
-                e.frame_seq,
-                e.capture_time_ns,
-                f64::from(e.liquid_level),
-                f64::from(e.foam_top_level),
-            )
-        {
-            self.last_valid = Some(*e);
-        }
-    }
-
-    /// Age of the newest valid estimate, ns; `None` if none ever arrived.
-    fn valid_age_ns(&self, now: u64) -> Option<u64> {
-        self.last_valid
-            .map(|e| now.saturating_sub(e.capture_time_ns))
-    }
-
-    fn fresh(&self, now: u64) -> bool {
-        self.valid_age_ns(now)
-            .is_some_and(|age| age <= self.config.estimate_fresh_ms * NS_PER_MS)
-    }
-
-    fn set_stage(&mut self, stage: Stage, now: u64) {
-        self.stage = stage;
-        self.stage_since_ns = now;
-    }
-
-    /// Between a pour request and the end of its return.
-    fn active(&self) -> bool {
-        matches!(
-            self.stage,
-            Stage::PrePour | Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam
-        )
-    }
-
     /// The can has left upright in this pour (or is on its way back).
     fn pouring_started(&self) -> bool {
-        matches!(
-            self.stage,
-            Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam | Stage::Returning
-        ) && self.pour_start_ns.is_some()
+        self.stage().tilting() && self.pour.start_ns.is_some()
     }
 
-    /// Ends the pour: upright at once if the can is there, else `Returning`.
-    fn end_pour(&mut self, outcome: Outcome, now: u64) {
-        self.outcome = outcome;
-        if self.shaper.is_settled() && self.shaper.position_rad() == 0.0 {
-            self.set_stage(Stage::Finished, now);
+    /// The shaper has brought the can upright and stopped there.
+    fn upright(&self) -> bool {
+        self.shaper.is_settled() && self.shaper.position_rad() == 0.0
+    }
+
+    /// Ends the pour with `outcome`: `Finished` at once if the can is
+    /// upright, else `Returning`. Returns the tilt goal for this tick.
+    fn end_pour(&mut self, outcome: Outcome) -> f64 {
+        self.pour.outcome = outcome;
+        self.state = if self.upright() {
+            StageState::Finished {
+                level_settled: false,
+            }
         } else {
-            self.set_stage(Stage::Returning, now);
-        }
+            StageState::Returning
+        };
+        UPRIGHT_RAD
     }
 
-    fn fault(&mut self, request: Option<&PourRequest>, now: u64) {
-        if let Some(r) = request.filter(|r| r.kind() != Some(RequestKind::Abort)) {
-            self.request_id = r.request_id;
+    /// An arm fault: `Finished` with `RobotFault` at once, whatever the
+    /// stage; a request given with it is answered with that.
+    fn fault(&mut self, inputs: &Inputs, now: u64) {
+        if let Some(request_id) = inputs.refused_request.filter(|id| *id != 0) {
+            self.pour.request_id = request_id;
         }
-        if self.stage != Stage::Finished || self.outcome != Outcome::RobotFault {
-            self.stop_pour_clock(now);
-            self.outcome = Outcome::RobotFault;
-            self.set_stage(Stage::Finished, now);
+        if let Some(r) = inputs
+            .request
+            .filter(|r| r.kind() != Some(RequestKind::Abort))
+        {
+            self.pour.request_id = r.request_id;
+        }
+        let faulted = StageState::Finished {
+            level_settled: false,
+        };
+        if self.state != faulted || self.pour.outcome != Outcome::RobotFault {
+            self.pour.stop_clock(now);
+            self.pour.outcome = Outcome::RobotFault;
+            self.state = faulted;
         }
         // The robot stopped on a reflex; whatever moves next starts afresh.
         self.motion = Motion::FirstTick;
     }
 
+    /// A request that failed validation in the IPC loop: `InvalidRequest`
+    /// under its id when no pour is in progress, else ignored like any
+    /// request (module doc).
+    fn refuse_request(&mut self, request_id: u64) {
+        if request_id != 0 && self.state.takes_request() {
+            self.pour = Pour::new(request_id);
+            self.end_pour(Outcome::InvalidRequest);
+        }
+    }
+
     fn handle_request(&mut self, request: &PourRequest, now: u64) {
-        let idle = matches!(self.stage, Stage::Idle | Stage::Finished);
         match request.kind() {
-            Some(RequestKind::Abort) if self.active() => {
-                self.end_pour(Outcome::Aborted, now);
+            Some(RequestKind::Abort) if self.state.aborts_to_returning() => {
+                self.end_pour(Outcome::Aborted);
             }
-            Some(RequestKind::Pour) if idle => {
-                self.begin_request(request.request_id);
+            Some(RequestKind::Abort) if matches!(self.state, StageState::Settling { .. }) => {
+                // Upright already: only the wait for the level is cut short.
+                self.state = StageState::Finished {
+                    level_settled: false,
+                };
+            }
+            Some(RequestKind::Pour) if self.state.takes_request() => {
+                self.pour = Pour::new(request.request_id);
                 let target = f64::from(request.target_level);
                 if !(target > 0.0 && target <= 1.0) {
-                    self.end_pour(Outcome::InvalidRequest, now);
+                    self.end_pour(Outcome::InvalidRequest);
                     return;
                 }
                 let limit = self.config.capacity_level - self.config.capacity_margin;
-                self.target_cut = target > limit;
-                self.target_level = target.min(limit);
-                self.set_stage(Stage::PrePour, now);
+                self.pour.target_cut = target > limit;
+                self.pour.target_level = target.min(limit);
+                self.state = StageState::PrePour { since_ns: now };
             }
-            None if idle => {
-                self.begin_request(request.request_id);
-                self.end_pour(Outcome::InvalidRequest, now);
+            None if self.state.takes_request() => {
+                self.pour = Pour::new(request.request_id);
+                self.end_pour(Outcome::InvalidRequest);
             }
             // An abort with nothing to abort, or a request while busy, is
             // ignored (module doc).
@@ -454,245 +401,22 @@ impl Controller {
         }
     }
 
-    /// Forgets the last pour's bookkeeping for request `request_id`.
-    fn begin_request(&mut self, request_id: u64) {
-        self.request_id = request_id;
-        self.outcome = Outcome::Pending;
-        self.target_level = 0.0;
-        self.target_cut = false;
-        self.pour_start_ns = None;
-        self.pour_time_ms = 0.0;
-        self.max_tilt_reached_rad = 0.0;
-    }
-
-    /// Runs the current stage; returns the tilt goal it wants, rad.
+    /// Runs the current stage's function; returns the tilt goal it wants,
+    /// rad.
     fn stage_goal(&mut self, now: u64, dt_s: f64) -> f64 {
-        match self.stage {
-            Stage::Idle | Stage::Finished | Stage::Returning | Stage::Settling => 0.0,
-            Stage::PrePour => {
-                self.pre_pour(now);
-                if self.stage == Stage::InitialPour {
-                    self.config.initial_tilt_rad
-                } else {
-                    0.0
-                }
+        match self.state {
+            StageState::Idle | StageState::Returning | StageState::Finished { .. } => UPRIGHT_RAD,
+            StageState::PrePour { since_ns } => self.pre_pour(since_ns, now),
+            StageState::InitialPour => self.initial_pour(now),
+            StageState::Pouring { law } => self.pouring(law, now, dt_s),
+            StageState::HoldForFoam {
+                goal_rad,
+                last_backoff_ns,
+            } => self.hold_for_foam(goal_rad, last_backoff_ns, now, dt_s),
+            StageState::SettleWait { since_ns, goal_rad } => {
+                self.settle_wait(since_ns, goal_rad, now, dt_s)
             }
-            Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam | Stage::SettleWait => {
-                self.pour(now, dt_s)
-            }
-        }
-    }
-
-    fn pre_pour(&mut self, now: u64) {
-        let timeout_ns = self.config.prepour_timeout_ms * NS_PER_MS;
-        let since = self.stage_since_ns;
-        if self.newest_frame_kind == FrameKind::Valid && self.fresh(now) {
-            let Some(fit) = self.filter.fit() else {
-                return;
-            };
-            if fit.liquid_at(now) >= self.target_level {
-                self.end_pour(self.reached_outcome(), now);
-            } else {
-                self.pour_start_ns = Some(now);
-                self.law = PourLaw::new(self.config.initial_tilt_rad);
-                self.at_max_since = None;
-                self.settle_since_ns = None;
-                self.settle_waited = false;
-                self.set_stage(Stage::InitialPour, now);
-            }
-            return;
-        }
-        let last_heard = self.newest_frame_capture_ns.unwrap_or(0).max(since);
-        if now.saturating_sub(last_heard) > self.config.estimate_deadline_ms * NS_PER_MS {
-            self.end_pour(Outcome::PerceptionTimeout, now);
-            return;
-        }
-        let run_done =
-            |run: Option<u64>| run.is_some_and(|s| now.saturating_sub(s.max(since)) >= timeout_ns);
-        if self.newest_frame_kind == FrameKind::NoContainer && run_done(self.absent_since_ns) {
-            self.end_pour(Outcome::NoContainer, now);
-        } else if self.newest_frame_kind == FrameKind::Opaque && run_done(self.opaque_since_ns) {
-            self.end_pour(Outcome::OpaqueContainer, now);
-        } else if now.saturating_sub(since) >= 2 * timeout_ns {
-            // Frames that flicker between kinds, or never a valid level.
-            let outcome = match self.newest_frame_kind {
-                FrameKind::NoContainer => Outcome::NoContainer,
-                FrameKind::Opaque => Outcome::OpaqueContainer,
-                _ => Outcome::PerceptionTimeout,
-            };
-            self.end_pour(outcome, now);
-        }
-    }
-
-    fn reached_outcome(&self) -> Outcome {
-        if self.target_cut {
-            Outcome::ContainerFull
-        } else {
-            Outcome::Done
-        }
-    }
-
-    /// InitialPour, Pouring and HoldForFoam: the end checks, then the goal.
-    fn pour(&mut self, now: u64, dt_s: f64) -> f64 {
-        let c = self.config;
-        if self
-            .absent_since_ns
-            .is_some_and(|s| now.saturating_sub(s) > c.container_lost_ms * NS_PER_MS)
-        {
-            self.end_pour(Outcome::ContainerLost, now);
-            return 0.0;
-        }
-        let (Some(age_ns), Some(fit)) = (self.valid_age_ns(now), self.filter.fit()) else {
-            self.end_pour(Outcome::PerceptionTimeout, now);
-            return 0.0;
-        };
-        if age_ns > c.estimate_deadline_ms * NS_PER_MS {
-            self.end_pour(Outcome::PerceptionTimeout, now);
-            return 0.0;
-        }
-        let fresh = self.fresh(now);
-        let liquid = fit.liquid_at(now);
-        let foam = fit.foam_top_at(now);
-        // Where the liquid will stand once the head has come down.
-        let settled = liquid + c.foam_liquid_fraction * (foam - liquid).max(0.0);
-        let lookahead_s = c.stop_lookahead_ms as f64 * 1e-3;
-        // A head is seen when it is tall, or when perception saw foam too
-        // thin to see the liquid under it (it then reports both levels at
-        // the foam's top).
-        let thin_head = self
-            .last_valid
-            .is_some_and(|e| e.foam_seen() && e.foam_top_level <= e.liquid_level);
-        let head_seen = foam - liquid > c.head_seen || thin_head;
-        // Even a low head can bias the liquid read under it (the read then
-        // sinks as the head does): the wait ends when the head is all but
-        // gone and the liquid's read has stopped moving.
-        let foam_gone =
-            foam - liquid <= 0.25 * c.head_seen && fit.rate_per_s.abs() < HOLD_DONE_RATE_PER_S;
-        if let Some(since) = self.settle_since_ns {
-            // Backed off at the target, the outflow stopped: finish or top
-            // up once the head is gone or the wait is over.
-            let waited = now.saturating_sub(since) >= c.foam_settle_wait_ms * NS_PER_MS;
-            if !(fresh && (foam_gone || waited)) {
-                return self.hold_goal_rad;
-            }
-            self.settle_since_ns = None;
-            if settled >= self.target_level - HOLD_DONE_TOLERANCE {
-                self.end_pour(self.reached_outcome(), now);
-                return 0.0;
-            }
-            self.law = PourLaw::new(self.shaper.position_rad());
-            self.set_stage(Stage::Pouring, now);
-        }
-        // A fit of one or two frames (just after a restart) does not end a pour.
-        if fit.samples >= MIN_SAMPLES_TO_STOP
-            && settled + fit.rate_per_s.max(0.0) * lookahead_s >= self.target_level
-        {
-            if fresh && head_seen && !self.settle_waited && c.foam_settle_wait_ms > 0 {
-                self.settle_since_ns = Some(now);
-                self.settle_waited = true;
-                self.hold_goal_rad = c.pour_min_tilt_rad.min(self.shaper.position_rad());
-                self.set_stage(Stage::HoldForFoam, now);
-                return self.hold_goal_rad;
-            }
-            self.end_pour(self.reached_outcome(), now);
-            return 0.0;
-        }
-        if self.can_empty(now, fit.liquid_level) {
-            self.end_pour(Outcome::CanEmpty, now);
-            return 0.0;
-        }
-
-        let hold_level = self.foam_hold_level();
-        match self.stage {
-            Stage::InitialPour | Stage::Pouring if fresh && foam >= hold_level => {
-                self.hold_goal_rad = self.shaper.stopping_position_rad().min(self.goal_rad);
-                self.last_backoff_ns = None;
-                self.set_stage(Stage::HoldForFoam, now);
-                self.hold_goal_rad
-            }
-            Stage::InitialPour => c.initial_tilt_rad,
-            Stage::Pouring => self.pid(settled, foam, &fit, fresh, dt_s),
-            // HoldForFoam: `pour` runs only in the three pouring stages.
-            _ => {
-                // The liquid at the target within the paper's accuracy, its
-                // rise stopped: done, rather than hold for a head that
-                // drains for minutes (beer) to let a last few ml through.
-                if fresh
-                    && settled >= self.target_level - HOLD_DONE_TOLERANCE
-                    && fit.rate_per_s.abs() < HOLD_DONE_RATE_PER_S
-                {
-                    self.end_pour(self.reached_outcome(), now);
-                    return 0.0;
-                }
-                let backoff_due = self.last_backoff_ns.is_none_or(|t| {
-                    now.saturating_sub(t) >= c.foam_backoff_interval_ms * NS_PER_MS
-                });
-                if fresh
-                    && foam >= c.capacity_level - c.foam_capacity_margin
-                    && self.shaper.is_settled()
-                    && backoff_due
-                {
-                    self.hold_goal_rad =
-                        (self.hold_goal_rad - c.foam_backoff_rad).max(c.pour_min_tilt_rad);
-                    self.last_backoff_ns = Some(now);
-                }
-                // The foam top never falls below the liquid: with the liquid
-                // within twice the hysteresis of the target, the foam has to
-                // fall only halfway to it, or a can that has stopped pouring
-                // at the held tilt would hold forever.
-                let hysteresis = c
-                    .foam_resume_hysteresis
-                    .min(0.5 * (hold_level - liquid))
-                    .max(0.0);
-                if fresh && foam < hold_level - hysteresis {
-                    self.law = PourLaw::new(self.hold_goal_rad);
-                    self.set_stage(Stage::Pouring, now);
-                    return self.pid(settled, foam, &fit, fresh, dt_s);
-                }
-                self.hold_goal_rad
-            }
-        }
-    }
-
-    /// The foam top at which a pour holds: the target plus the headroom a
-    /// head may use, at most where foam near the capacity backs the can
-    /// off, never below the target.
-    fn foam_hold_level(&self) -> f64 {
-        let c = self.config;
-        (self.target_level + c.foam_headroom)
-            .min(c.capacity_level - c.foam_capacity_margin)
-            .max(self.target_level)
-    }
-
-    /// The pour law (a PID in cascade form, see `pour_law`): the settled
-    /// level toward the target and the foam top toward the hold level,
-    /// whichever is ahead.
-    fn pid(&mut self, settled: f64, foam: f64, fit: &LevelFit, fresh: bool, dt_s: f64) -> f64 {
-        let c = self.config;
-        let liquid = PourLaw::shortfall_per_s(&c, self.target_level - settled, fit.rate_per_s);
-        let head = PourLaw::shortfall_per_s(&c, self.foam_hold_level() - foam, fit.foam_rate_per_s);
-        self.law.advance(&c, liquid.min(head), fresh, dt_s)
-    }
-
-    /// At the largest tilt with no rise for the timeout.
-    fn can_empty(&mut self, now: u64, level: f64) -> bool {
-        let c = self.config;
-        let at_max = matches!(self.stage, Stage::Pouring | Stage::HoldForFoam)
-            && self.shaper.position_rad() >= c.max_tilt_rad - AT_MAX_TILT_RAD;
-        if !at_max {
-            self.at_max_since = None;
-            return false;
-        }
-        match self.at_max_since {
-            Some((_, reference)) if level > reference + c.can_empty_min_rise => {
-                self.at_max_since = Some((now, level));
-                false
-            }
-            Some((since, _)) => now.saturating_sub(since) >= c.can_empty_timeout_ms * NS_PER_MS,
-            None => {
-                self.at_max_since = Some((now, level));
-                false
-            }
+            StageState::Settling { since_ns } => self.settling(since_ns, now),
         }
     }
 
@@ -700,336 +424,47 @@ impl Controller {
     /// further toward pouring than the shaper's stop while data is stale.
     fn safe_goal(&self, goal: f64, now: u64) -> f64 {
         let mut goal = goal.clamp(0.0, self.config.max_tilt_rad);
-        let pouring = matches!(
-            self.stage,
-            Stage::InitialPour | Stage::Pouring | Stage::HoldForFoam
-        );
-        if pouring && !self.fresh(now) {
+        if self.state.pours() && !self.frames.fresh(now, self.config.estimate_fresh_ms) {
             goal = goal.min(self.shaper.stopping_position_rad());
         }
         goal
     }
 
-    /// Transitions that wait for the shaper.
+    /// Transitions that wait for the shaper: InitialPour at its tilt starts
+    /// Pouring; Returning upright starts Settling or Finished.
     fn after_motion(&mut self, now: u64) {
-        match self.stage {
-            Stage::InitialPour
+        match self.state {
+            StageState::InitialPour
                 if self.shaper.is_settled()
                     && self.shaper.position_rad() >= self.config.initial_tilt_rad =>
             {
-                self.law = PourLaw::new(self.shaper.position_rad());
-                self.set_stage(Stage::Pouring, now);
+                self.state = StageState::Pouring {
+                    law: PourLaw::new(self.shaper.position_rad()),
+                };
             }
-            Stage::Returning if self.shaper.is_settled() && self.shaper.position_rad() == 0.0 => {
-                self.stop_pour_clock(now);
-                self.set_stage(Stage::Finished, now);
+            StageState::Returning if self.upright() => {
+                self.pour.stop_clock(now);
+                self.state = if liquid_went_in(self.pour.outcome) {
+                    StageState::Settling { since_ns: now }
+                } else {
+                    StageState::Finished {
+                        level_settled: false,
+                    }
+                };
             }
             _ => {}
         }
     }
+}
 
-    /// Pour time runs from the first tilt until upright again.
-    fn update_pour_time(&mut self, now: u64) {
-        if let Some(start) = self.pour_start_ns.filter(|_| self.pouring_started()) {
-            self.pour_time_ms = (now.saturating_sub(start) as f64 / NS_PER_MS as f64) as f32;
-        }
-    }
-
-    /// Stops the pour clock at `now`.
-    fn stop_pour_clock(&mut self, now: u64) {
-        if let Some(start) = self.pour_start_ns.take() {
-            self.pour_time_ms = (now.saturating_sub(start) as f64 / NS_PER_MS as f64) as f32;
-        }
-    }
-
-    fn write_status(&self, inputs: &Inputs, outputs: &mut Outputs) {
-        let (liquid, foam) = self
-            .last_valid
-            .map_or((0.0, 0.0), |e| (e.liquid_level, e.foam_top_level));
-        let age_ms = self
-            .valid_age_ns(inputs.time_ns)
-            .map_or(f32::MAX, |ns| (ns as f64 / NS_PER_MS as f64) as f32);
-        outputs.status = ControllerStatus {
-            layout_version: LAYOUT_VERSION,
-            stage: self.stage as u32,
-            request_id: self.request_id,
-            time_ns: inputs.time_ns,
-            outcome: self.outcome as u32,
-            tilt_rad: inputs.tilt_rad as f32,
-            tilt_goal_rad: self.goal_rad as f32,
-            liquid_level: liquid,
-            foam_top_level: foam,
-            poured_volume_ml: self.can.poured_volume_ml(self.max_tilt_reached_rad) as f32,
-            estimate_age_ms: age_ms,
-            pour_time_ms: self.pour_time_ms,
-            flags: if self.target_cut {
-                ControllerStatus::FLAG_TARGET_CUT
-            } else {
-                0
-            },
-            max_tilt_rad: self.max_tilt_reached_rad as f32,
-        };
-    }
+/// A pour that ended so put liquid in the glass: its level settles before
+/// it is final.
+fn liquid_went_in(outcome: Outcome) -> bool {
+    matches!(
+        outcome,
+        Outcome::Done | Outcome::ContainerFull | Outcome::CanEmpty
+    )
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use shared_types::{FixedName, Validate};
-
-    const MS: u64 = NS_PER_MS;
-
-    fn estimate(seq: u64, capture_ns: u64, level: f32) -> LevelEstimate {
-        LevelEstimate {
-            flags: LevelEstimate::FLAG_LEVEL_VALID,
-            liquid_level: level,
-            foam_top_level: level,
-            confidence: 0.9,
-            container_present: true,
-            container_transparent: true,
-            ..LevelEstimate::empty(seq, capture_ns)
-        }
-    }
-
-    fn tick(
-        c: &mut Controller,
-        time_ns: u64,
-        estimate: Option<LevelEstimate>,
-        request: Option<PourRequest>,
-    ) -> Outputs {
-        let mut out = Outputs::default();
-        let inputs = Inputs {
-            time_ns,
-            tilt_rad: c.shaper().position_rad(),
-            arm_faults: 0,
-            estimate,
-            request,
-        };
-        c.step(&inputs, &mut out);
-        out
-    }
-
-    #[test]
-    fn outputs_default_status_validates_works() {
-        assert_eq!(Outputs::default().status.validate(), Ok(()));
-    }
-
-    #[test]
-    fn abort_while_idle_is_ignored_works() {
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let out = tick(&mut c, 0, None, Some(PourRequest::abort(9)));
-        assert_eq!(out.status.stage(), Some(Stage::Idle));
-        assert_eq!(out.status.outcome(), Some(Outcome::Pending));
-        assert_eq!(out.status.request_id, 0);
-    }
-
-    #[test]
-    fn new_pour_starts_initial_pour_on_fresh_estimate_works() {
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let name = FixedName::new("water").unwrap();
-        let e = estimate(1, 1_000 * MS, 0.2);
-        tick(&mut c, 1_010 * MS, Some(e), None);
-        let out = tick(
-            &mut c,
-            1_011 * MS,
-            Some(e),
-            Some(PourRequest::pour(5, 0.5, name, name)),
-        );
-        assert_eq!(out.status.stage(), Some(Stage::InitialPour));
-        assert!(out.status_due);
-        assert_eq!(out.status.request_id, 5);
-        assert!(out.tilt_cmd_rad > 0.0);
-        assert!((out.status.estimate_age_ms - 11.0).abs() < 1e-3);
-        assert_eq!(c.target_level(), 0.5);
-    }
-
-    #[test]
-    fn target_above_capacity_is_cut_works() {
-        let config = ControllerConfig::default();
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("water").unwrap();
-        tick(&mut c, 0, None, Some(PourRequest::pour(5, 1.0, name, name)));
-        assert_eq!(
-            c.target_level(),
-            config.capacity_level - config.capacity_margin
-        );
-    }
-
-    /// Frame k is captured at k * 17 ms and arrives 30 ms later.
-    fn foam_frame(ms: u64, liquid: f32, foam: f32) -> LevelEstimate {
-        let k = (ms - 30) / 17;
-        let mut e = estimate(k + 1, k * 17 * MS, liquid);
-        e.foam_top_level = foam;
-        e
-    }
-
-    /// A controller under `config` that has just been asked to pour to
-    /// `target`, with the first frame showing `liquid` under foam at `foam`.
-    fn foamy_pour(config: ControllerConfig, target: f32, liquid: f32, foam: f32) -> Controller {
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("beer").unwrap();
-        let request = PourRequest::pour(1, target, name, name);
-        tick(
-            &mut c,
-            30 * MS,
-            Some(foam_frame(30, liquid, foam)),
-            Some(request),
-        );
-        c
-    }
-
-    #[test]
-    fn foam_above_target_under_headroom_pours_on_works() {
-        // Liquid 0.5 under a head up to 0.66, target 0.6: the head fits in
-        // the glass and the settled level (0.516) is short: pour on.
-        let mut c = foamy_pour(ControllerConfig::default(), 0.6, 0.5, 0.66);
-        for ms in 31..500u64 {
-            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.5, 0.66)), None);
-            assert_ne!(c.stage(), Stage::HoldForFoam, "{ms} ms");
-        }
-        assert!(
-            matches!(c.stage(), Stage::InitialPour | Stage::Pouring),
-            "{:?}",
-            c.stage()
-        );
-    }
-
-    /// A pour at `target` whose frames show the liquid at `liquid` under
-    /// foam at `foam_high`, then at `foam_low` from `switch_ms` on: it must
-    /// hold at once; returns when it went back to `Pouring`.
-    fn hold_then_resume_ms(
-        config: ControllerConfig,
-        target: f32,
-        liquid: f32,
-        (foam_high, foam_low): (f32, f32),
-        switch_ms: u64,
-    ) -> u64 {
-        let mut c = Controller::new(config).unwrap();
-        let name = FixedName::new("coke").unwrap();
-        let request = PourRequest::pour(1, target, name, name);
-        let frame = |ms: u64| {
-            let foam = if ms < switch_ms { foam_high } else { foam_low };
-            foam_frame(ms, liquid, foam)
-        };
-        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
-        tick(&mut c, 31 * MS, Some(frame(31)), None);
-        assert_eq!(c.stage(), Stage::HoldForFoam);
-        for ms in 32..switch_ms + 4_000 {
-            tick(&mut c, ms * MS, Some(frame(ms)), None);
-            if c.stage() != Stage::HoldForFoam {
-                assert_eq!(c.stage(), Stage::Pouring);
-                return ms;
-            }
-        }
-        panic!("still holding");
-    }
-
-    #[test]
-    fn foam_hold_with_liquid_near_target_resumes_works() {
-        // The paper's rule (no headroom). The liquid 0.5 % short of the
-        // target and not rising (the can has drained to its lip at the held
-        // tilt), the foam settled to just above it: the foam can never fall
-        // the full hysteresis (1 %) below the target, and the hold must
-        // still end.
-        let config = ControllerConfig {
-            foam_headroom: 0.0,
-            foam_liquid_fraction: 0.0,
-            ..ControllerConfig::default()
-        };
-        let resumed_ms = hold_then_resume_ms(config, 0.6, 0.595, (0.65, 0.597), 2_000);
-        // Once the foam fit has settled (one 300 ms window after the change).
-        assert!((2_000..2_400).contains(&resumed_ms), "{resumed_ms}");
-    }
-
-    #[test]
-    fn foam_near_capacity_holds_then_resumes_works() {
-        // Target 0.8, liquid 0.7 under a head up to the capacity's margin
-        // (0.89): hold; the head sinks to 0.85: pour on.
-        let config = ControllerConfig::default();
-        let resumed_ms = hold_then_resume_ms(config, 0.8, 0.7, (0.9, 0.85), 1_000);
-        assert!((1_000..1_400).contains(&resumed_ms), "{resumed_ms}");
-    }
-
-    #[test]
-    fn foam_settled_level_at_target_is_done_works() {
-        // The liquid 0.4 % short under a head of 6 % that does not come
-        // down (beer): a tenth of the head is liquid, so the glass is at the
-        // target. The can waits, backed off, for the head, and finishes on
-        // the settled level once the wait is over.
-        let config = ControllerConfig::default();
-        let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
-        let mut done_ms = None;
-        for ms in 31..12_000u64 {
-            let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
-            if c.outcome() == Outcome::Done {
-                done_ms = Some(ms);
-                break;
-            }
-            if ms > 100 {
-                assert_eq!(c.stage(), Stage::HoldForFoam, "{ms} ms");
-                assert!(out.status.tilt_goal_rad as f64 <= config.pour_min_tilt_rad + 1e-6);
-            }
-        }
-        let done_ms = done_ms.expect("the pour ends");
-        let wait_ms = config.foam_settle_wait_ms;
-        assert!((wait_ms..wait_ms + 500).contains(&done_ms), "{done_ms}");
-    }
-
-    #[test]
-    fn foam_settles_short_of_target_tops_up_works() {
-        // At the target under a 6 % head that then collapses, leaving the
-        // liquid 1 % short: the can tops up.
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        let name = FixedName::new("coke").unwrap();
-        let request = PourRequest::pour(1, 0.6, name, name);
-        let frame = |ms: u64| {
-            if ms < 2_000 {
-                foam_frame(ms, 0.596, 0.656)
-            } else {
-                foam_frame(ms, 0.59, 0.59)
-            }
-        };
-        tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
-        let mut resumed_ms = None;
-        for ms in 31..6_000u64 {
-            tick(&mut c, ms * MS, Some(frame(ms)), None);
-            if ms > 100 && c.stage() == Stage::Pouring {
-                resumed_ms = Some(ms);
-                break;
-            }
-        }
-        let resumed_ms = resumed_ms.expect("tops up");
-        assert!((2_000..2_500).contains(&resumed_ms), "{resumed_ms}");
-        assert_eq!(c.outcome(), Outcome::Pending);
-    }
-
-    #[test]
-    fn foam_without_liquid_share_is_not_done_works() {
-        // The same glass with no liquid counted in the head: 0.4 % short,
-        // not done at once.
-        let config = ControllerConfig {
-            foam_liquid_fraction: 0.0,
-            ..ControllerConfig::default()
-        };
-        let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
-        for ms in 31..200u64 {
-            tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
-        }
-        assert_eq!(c.outcome(), Outcome::Pending);
-    }
-
-    #[test]
-    fn perception_restart_is_accepted_works() {
-        let mut c = Controller::new(ControllerConfig::default()).unwrap();
-        tick(&mut c, 100 * MS, Some(estimate(500, 90 * MS, 0.3)), None);
-        // Same frame again, and an older one: no news.
-        tick(&mut c, 101 * MS, Some(estimate(500, 90 * MS, 0.3)), None);
-        tick(&mut c, 102 * MS, Some(estimate(400, 80 * MS, 0.9)), None);
-        assert_eq!(c.level_fit().unwrap().liquid_level, f64::from(0.3f32));
-        // A restarted perception counts from 1 again, later in time.
-        tick(&mut c, 200 * MS, Some(estimate(1, 190 * MS, 0.35)), None);
-        let fit = c.level_fit().unwrap();
-        assert!((fit.liquid_level - 0.35).abs() < 1e-6);
-        assert_eq!(fit.samples, 1);
-    }
-}
+mod tests;

@@ -122,6 +122,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
                 arm_faults: state.faults,
                 estimate,
                 request: if k == missed { request } else { None },
+                refused_request: None,
             };
             controller.step(&inputs, &mut outputs);
         }

@@ -1,11 +1,13 @@
 //! `rt-control`: the 1 kHz pour controller.
 //!
 //! Owns the pour state machine (the paper's Algorithm 1: pre-pour checks,
-//! initial pour, PID on the level error, hold for foam, stop and return), the
-//! level and rate filter over perception's estimates, the jerk-limited tilt
-//! setpoint shaper, the safety watchdogs (perception deadline, capacity
-//! limit, container lost, arm faults), the controller's own cylinder model of
-//! the can for the poured volume, and the map between tilt and joint 7.
+//! initial pour, PID on the level error, hold for foam, wait to observe,
+//! stop and return, then the wait for the level to settle: the controller
+//! decides when a pour is over), the level and rate filter over
+//! perception's estimates, the jerk-limited tilt setpoint shaper, the
+//! safety watchdogs (perception deadline, capacity limit, container lost,
+//! arm faults), the controller's own cylinder model of the can for the
+//! poured volume, and the map between tilt and joint 7.
 //!
 //! The library is pure: [`Controller::step`] takes the tick's [`Inputs`] and
 //! writes its [`Outputs`], with no allocation, lock, I/O or clock of its own

@@ -97,10 +97,12 @@ fn pour_reaches_target_within_one_percent_works() {
                 Stage::InitialPour,
                 Stage::Pouring,
                 Stage::Returning,
+                Stage::Settling,
                 Stage::Finished
             ],
             "{case}"
         );
+        assert!(run.last().out.status.level_settled(), "{case}");
         worst = if error.abs() > worst.abs() {
             error
         } else {
@@ -318,11 +320,58 @@ fn pour_foam_settles_and_pouring_resumes_works() {
             Stage::HoldForFoam,
             Stage::Pouring,
             Stage::Returning,
+            Stage::Settling,
             Stage::Finished
         ]
     );
     assert_eq!(run.outcome(), Outcome::Done);
     assert!((run.final_level - 0.6).abs() < 0.01, "{}", run.final_level);
+}
+
+#[test]
+fn pour_failed_outcomes_finish_without_settling_works() {
+    // A pour that did not end as planned is over once upright: no
+    // Settling, no settled level.
+    for (scenario, outcome) in [
+        (
+            Scenario {
+                abort_at_ns: Some(5_000 * MS),
+                ..Scenario::default()
+            },
+            Outcome::Aborted,
+        ),
+        (
+            Scenario {
+                container_removed_ns: Some(6_000 * MS),
+                ..Scenario::default()
+            },
+            Outcome::ContainerLost,
+        ),
+        (
+            Scenario {
+                camera_stop_ns: Some(6_000 * MS),
+                ..Scenario::default()
+            },
+            Outcome::PerceptionTimeout,
+        ),
+    ] {
+        let run = run(&scenario);
+        assert_eq!(run.outcome(), outcome);
+        assert!(
+            run.stages().ends_with(&[Stage::Returning, Stage::Finished]),
+            "{outcome:?}: {:?}",
+            run.stages()
+        );
+        assert!(!run.last().out.status.level_settled());
+        // Finished on the tick the return ends upright.
+        let finished = (run.first_in(Stage::Finished).unwrap() / MS) as usize;
+        assert_eq!(run.ticks[finished].out.tilt_cmd_rad, 0.0, "{outcome:?}");
+        assert_eq!(
+            run.ticks[finished - 1].out.status.stage(),
+            Some(Stage::Returning)
+        );
+        assert_eq!(run.ticks[finished].out.status.outcome(), Some(outcome));
+    }
 }
 
 #[test]
@@ -404,6 +453,10 @@ fn pour_can_runs_empty_fails() {
     assert!(run.ticks.iter().any(|t| t.out.tilt_cmd_rad == max_tilt));
     assert!((run.final_level - 0.4).abs() < 1e-9);
     assert_eq!(run.last().out.tilt_cmd_rad, 0.0);
+    // The can poured all it had: the level in the glass settles first.
+    assert!(run
+        .stages()
+        .ends_with(&[Stage::Returning, Stage::Settling, Stage::Finished]));
 }
 
 #[test]
@@ -530,7 +583,8 @@ fn pour_status_is_complete_and_periodic_works() {
         .find(|t| t.out.tilt_cmd_rad > 0.0)
         .unwrap()
         .t_ns;
-    let upright = run.first_in(Stage::Finished).unwrap();
+    // Pour time stops upright, when Settling starts.
+    let upright = run.first_in(Stage::Settling).unwrap();
     assert!((f64::from(s.pour_time_ms) - (upright - tilting) as f64 / 1e6).abs() <= 1.0);
 }
 
@@ -551,6 +605,7 @@ fn one_tick(c: &mut Controller, time_ns: u64, request: Option<PourRequest>) -> O
             arm_faults: 0,
             estimate: None,
             request,
+            refused_request: None,
         },
         &mut out,
     );
@@ -613,6 +668,7 @@ fn first_tick_starts_where_the_arm_is_works() {
             arm_faults: 0,
             estimate: Some(LevelEstimate::empty(1, 0)),
             request: None,
+            refused_request: None,
         };
         c.step(&inputs, &mut out);
         tilt = out.tilt_cmd_rad;

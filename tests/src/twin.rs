@@ -87,6 +87,7 @@ pub fn run(
             arm_faults: arm.fault_bits(),
             estimate: latest,
             request,
+            refused_request: None,
         };
         let stage_before = controller.stage();
         controller.step(&inputs, &mut outputs);

@@ -268,6 +268,7 @@ pub fn run_with(
             arm_faults: faults,
             estimate: delivered,
             request,
+            refused_request: None,
         };
         around_step(&mut controller, &inputs, &mut out);
         if !out.motion_finished {

@@ -1,0 +1,79 @@
+//! `Pour`: what belongs to one pour as a whole, from its request to
+//! `Finished`, whatever stage it is in.
+
+use shared_types::{Outcome, NS_PER_MS};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Pour {
+    /// The request this pour answers (0: none yet).
+    pub request_id: u64,
+    /// How the pour ended; `Pending` while that is not decided.
+    pub outcome: Outcome,
+    /// Level the pour stops at: the request's, cut to the capacity limit.
+    pub target_level: f64,
+    /// The capacity limit cut the request's target.
+    pub target_cut: bool,
+    /// Robot clock at the first tilt; `None` before it and once upright.
+    pub start_ns: Option<u64>,
+    /// First tilt until upright again, ms (Settling does not count).
+    pub pour_time_ms: f32,
+    /// Largest measured tilt while tilting, rad.
+    pub max_tilt_rad: f64,
+    /// (since, level) of the current stretch at the largest tilt, for
+    /// `CanEmpty`; it spans Pouring and HoldForFoam.
+    pub at_max_since: Option<(u64, f64)>,
+    /// This pour has waited for its head once (a top-up does not again).
+    pub waited_for_head: bool,
+}
+
+impl Pour {
+    /// A pour for request `request_id`, nothing decided yet.
+    pub fn new(request_id: u64) -> Pour {
+        Pour {
+            request_id,
+            outcome: Outcome::Pending,
+            target_level: 0.0,
+            target_cut: false,
+            start_ns: None,
+            pour_time_ms: 0.0,
+            max_tilt_rad: 0.0,
+            at_max_since: None,
+            waited_for_head: false,
+        }
+    }
+
+    /// The outcome of reaching the target: `ContainerFull` when the
+    /// capacity limit set it.
+    pub fn reached_outcome(&self) -> Outcome {
+        if self.target_cut {
+            Outcome::ContainerFull
+        } else {
+            Outcome::Done
+        }
+    }
+
+    /// Starts the pour clock and the per-pour watches at the first tilt.
+    pub fn start_tilting(&mut self, now: u64) {
+        self.start_ns = Some(now);
+        self.at_max_since = None;
+        self.waited_for_head = false;
+    }
+
+    /// The pour clock, while it runs.
+    pub fn update_clock(&mut self, now: u64) {
+        if let Some(start) = self.start_ns {
+            self.pour_time_ms = ms_between(start, now);
+        }
+    }
+
+    /// Stops the pour clock at `now` (upright, or a fault).
+    pub fn stop_clock(&mut self, now: u64) {
+        if let Some(start) = self.start_ns.take() {
+            self.pour_time_ms = ms_between(start, now);
+        }
+    }
+}
+
+fn ms_between(start: u64, now: u64) -> f32 {
+    (now.saturating_sub(start) as f64 / NS_PER_MS as f64) as f32
+}

@@ -1,0 +1,530 @@
+//! The controller against scripted frames, tick by tick.
+
+use super::*;
+use shared_types::{FixedName, Validate};
+
+const MS: u64 = NS_PER_MS;
+
+fn estimate(seq: u64, capture_ns: u64, level: f32) -> LevelEstimate {
+    LevelEstimate {
+        flags: LevelEstimate::FLAG_LEVEL_VALID,
+        liquid_level: level,
+        foam_top_level: level,
+        confidence: 0.9,
+        container_present: true,
+        container_transparent: true,
+        ..LevelEstimate::empty(seq, capture_ns)
+    }
+}
+
+fn tick(
+    c: &mut Controller,
+    time_ns: u64,
+    estimate: Option<LevelEstimate>,
+    request: Option<PourRequest>,
+) -> Outputs {
+    let inputs = Inputs {
+        time_ns,
+        tilt_rad: c.shaper().position_rad(),
+        arm_faults: 0,
+        estimate,
+        request,
+        refused_request: None,
+    };
+    step(c, &inputs)
+}
+
+fn step(c: &mut Controller, inputs: &Inputs) -> Outputs {
+    let mut out = Outputs::default();
+    c.step(inputs, &mut out);
+    out
+}
+
+#[test]
+fn outputs_default_status_validates_works() {
+    assert_eq!(Outputs::default().status.validate(), Ok(()));
+}
+
+#[test]
+fn abort_while_idle_is_ignored_works() {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let out = tick(&mut c, 0, None, Some(PourRequest::abort(9)));
+    assert_eq!(out.status.stage(), Some(Stage::Idle));
+    assert_eq!(out.status.outcome(), Some(Outcome::Pending));
+    assert_eq!(out.status.request_id, 0);
+}
+
+#[test]
+fn new_pour_starts_initial_pour_on_fresh_estimate_works() {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let name = FixedName::new("water").unwrap();
+    let e = estimate(1, 1_000 * MS, 0.2);
+    tick(&mut c, 1_010 * MS, Some(e), None);
+    let out = tick(
+        &mut c,
+        1_011 * MS,
+        Some(e),
+        Some(PourRequest::pour(5, 0.5, name, name)),
+    );
+    assert_eq!(out.status.stage(), Some(Stage::InitialPour));
+    assert!(out.status_due);
+    assert_eq!(out.status.request_id, 5);
+    assert!(out.tilt_cmd_rad > 0.0);
+    assert!((out.status.estimate_age_ms - 11.0).abs() < 1e-3);
+    assert_eq!(c.target_level(), 0.5);
+}
+
+#[test]
+fn target_above_capacity_is_cut_works() {
+    let config = ControllerConfig::default();
+    let mut c = Controller::new(config).unwrap();
+    let name = FixedName::new("water").unwrap();
+    tick(&mut c, 0, None, Some(PourRequest::pour(5, 1.0, name, name)));
+    assert_eq!(
+        c.target_level(),
+        config.capacity_level - config.capacity_margin
+    );
+}
+
+/// Frame k is captured at k * 17 ms and arrives 30 ms later.
+fn foam_frame(ms: u64, liquid: f32, foam: f32) -> LevelEstimate {
+    let k = (ms - 30) / 17;
+    let mut e = estimate(k + 1, k * 17 * MS, liquid);
+    e.foam_top_level = foam;
+    e
+}
+
+/// A controller under `config` that has just been asked to pour to
+/// `target`, with the first frame showing `liquid` under foam at `foam`.
+fn foamy_pour(config: ControllerConfig, target: f32, liquid: f32, foam: f32) -> Controller {
+    let mut c = Controller::new(config).unwrap();
+    let name = FixedName::new("beer").unwrap();
+    let request = PourRequest::pour(1, target, name, name);
+    tick(
+        &mut c,
+        30 * MS,
+        Some(foam_frame(30, liquid, foam)),
+        Some(request),
+    );
+    c
+}
+
+#[test]
+fn foam_above_target_under_headroom_pours_on_works() {
+    // Liquid 0.5 under a head up to 0.66, target 0.6: the head fits in
+    // the glass and the settled level (0.516) is short: pour on.
+    let mut c = foamy_pour(ControllerConfig::default(), 0.6, 0.5, 0.66);
+    for ms in 31..500u64 {
+        tick(&mut c, ms * MS, Some(foam_frame(ms, 0.5, 0.66)), None);
+        assert!(
+            !matches!(c.stage(), Stage::HoldForFoam | Stage::SettleWait),
+            "{ms} ms"
+        );
+    }
+    assert!(
+        matches!(c.stage(), Stage::InitialPour | Stage::Pouring),
+        "{:?}",
+        c.stage()
+    );
+}
+
+/// A pour at `target` whose frames show the liquid at `liquid` under
+/// foam at `foam_high`, then at `foam_low` from `switch_ms` on: it must
+/// hold at once; returns when it went back to `Pouring`.
+fn hold_then_resume_ms(
+    config: ControllerConfig,
+    target: f32,
+    liquid: f32,
+    (foam_high, foam_low): (f32, f32),
+    switch_ms: u64,
+) -> u64 {
+    let mut c = Controller::new(config).unwrap();
+    let name = FixedName::new("coke").unwrap();
+    let request = PourRequest::pour(1, target, name, name);
+    let frame = |ms: u64| {
+        let foam = if ms < switch_ms { foam_high } else { foam_low };
+        foam_frame(ms, liquid, foam)
+    };
+    tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+    tick(&mut c, 31 * MS, Some(frame(31)), None);
+    assert_eq!(c.stage(), Stage::HoldForFoam);
+    for ms in 32..switch_ms + 4_000 {
+        tick(&mut c, ms * MS, Some(frame(ms)), None);
+        if c.stage() != Stage::HoldForFoam {
+            assert_eq!(c.stage(), Stage::Pouring);
+            return ms;
+        }
+    }
+    panic!("still holding");
+}
+
+#[test]
+fn foam_hold_with_liquid_near_target_resumes_works() {
+    // The paper's rule (no headroom). The liquid 0.5 % short of the
+    // target and not rising (the can has drained to its lip at the held
+    // tilt), the foam settled to just above it: the foam can never fall
+    // the full hysteresis (1 %) below the target, and the hold must
+    // still end.
+    let config = ControllerConfig {
+        foam_headroom: 0.0,
+        foam_liquid_fraction: 0.0,
+        ..ControllerConfig::default()
+    };
+    let resumed_ms = hold_then_resume_ms(config, 0.6, 0.595, (0.65, 0.597), 2_000);
+    // Once the foam fit has settled (one 300 ms window after the change).
+    assert!((2_000..2_400).contains(&resumed_ms), "{resumed_ms}");
+}
+
+#[test]
+fn foam_near_capacity_holds_then_resumes_works() {
+    // Target 0.8, liquid 0.7 under a head up to the capacity's margin
+    // (0.89): hold; the head sinks to 0.85: pour on.
+    let config = ControllerConfig::default();
+    let resumed_ms = hold_then_resume_ms(config, 0.8, 0.7, (0.9, 0.85), 1_000);
+    assert!((1_000..1_400).contains(&resumed_ms), "{resumed_ms}");
+}
+
+#[test]
+fn foam_settled_level_at_target_is_done_works() {
+    // The liquid 0.4 % short under a head of 6 % that does not come
+    // down (beer): a tenth of the head is liquid, so the glass is at the
+    // target. The can waits, backed off, for the head, and finishes on
+    // the settled level once the wait is over.
+    let config = ControllerConfig::default();
+    let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
+    let mut done_ms = None;
+    for ms in 31..12_000u64 {
+        let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
+        if c.outcome() == Outcome::Done {
+            done_ms = Some(ms);
+            break;
+        }
+        if ms > 100 {
+            assert_eq!(c.stage(), Stage::SettleWait, "{ms} ms");
+            assert_eq!(out.status.stage(), Some(Stage::SettleWait));
+            assert!(out.status.tilt_goal_rad as f64 <= config.pour_min_tilt_rad + 1e-6);
+        }
+    }
+    let done_ms = done_ms.expect("the pour ends");
+    let wait_ms = config.foam_settle_wait_ms;
+    assert!((wait_ms..wait_ms + 500).contains(&done_ms), "{done_ms}");
+}
+
+#[test]
+fn foam_settles_short_of_target_tops_up_works() {
+    // At the target under a 6 % head that then collapses, leaving the
+    // liquid 1 % short: the can tops up.
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let name = FixedName::new("coke").unwrap();
+    let request = PourRequest::pour(1, 0.6, name, name);
+    let frame = |ms: u64| {
+        if ms < 2_000 {
+            foam_frame(ms, 0.596, 0.656)
+        } else {
+            foam_frame(ms, 0.59, 0.59)
+        }
+    };
+    tick(&mut c, 30 * MS, Some(frame(30)), Some(request));
+    let mut resumed_ms = None;
+    for ms in 31..6_000u64 {
+        tick(&mut c, ms * MS, Some(frame(ms)), None);
+        if ms > 100 && c.stage() == Stage::Pouring {
+            resumed_ms = Some(ms);
+            break;
+        }
+    }
+    let resumed_ms = resumed_ms.expect("tops up");
+    assert!((2_000..2_500).contains(&resumed_ms), "{resumed_ms}");
+    assert_eq!(c.outcome(), Outcome::Pending);
+}
+
+#[test]
+fn foam_without_liquid_share_is_not_done_works() {
+    // The same glass with no liquid counted in the head: 0.4 % short,
+    // not done at once.
+    let config = ControllerConfig {
+        foam_liquid_fraction: 0.0,
+        ..ControllerConfig::default()
+    };
+    let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
+    for ms in 31..200u64 {
+        tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
+    }
+    assert_eq!(c.outcome(), Outcome::Pending);
+}
+
+#[test]
+fn perception_restart_is_accepted_works() {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    tick(&mut c, 100 * MS, Some(estimate(500, 90 * MS, 0.3)), None);
+    // Same frame again, and an older one: no news.
+    tick(&mut c, 101 * MS, Some(estimate(500, 90 * MS, 0.3)), None);
+    tick(&mut c, 102 * MS, Some(estimate(400, 80 * MS, 0.9)), None);
+    assert_eq!(c.level_fit().unwrap().liquid_level, f64::from(0.3f32));
+    // A restarted perception counts from 1 again, later in time.
+    tick(&mut c, 200 * MS, Some(estimate(1, 190 * MS, 0.35)), None);
+    let fit = c.level_fit().unwrap();
+    assert!((fit.liquid_level - 0.35).abs() < 1e-6);
+    assert_eq!(fit.samples, 1);
+}
+
+/// Scripted frames, as `foam_frame` (every 17 ms, 30 ms late), showing
+/// what `levels` gives for a frame's capture time, ms: (liquid, foam top);
+/// `None`: the camera delivers nothing new.
+struct Scripted<F> {
+    c: Controller,
+    ms: u64,
+    levels: F,
+    delivered: Option<LevelEstimate>,
+}
+
+impl<F: Fn(u64) -> Option<(f32, f32)>> Scripted<F> {
+    /// A pour to `target` asked for at 30 ms, with the first frame.
+    fn pour(config: ControllerConfig, target: f32, levels: F) -> Scripted<F> {
+        let mut s = Scripted {
+            c: Controller::new(config).unwrap(),
+            ms: 29,
+            levels,
+            delivered: None,
+        };
+        let name = FixedName::new("coke").unwrap();
+        s.tick(Some(PourRequest::pour(1, target, name, name)), None);
+        s
+    }
+
+    /// The next tick.
+    fn tick(&mut self, request: Option<PourRequest>, refused: Option<u64>) -> Outputs {
+        self.ms += 1;
+        let k = (self.ms - 30) / 17;
+        if let Some((liquid, foam)) = (self.levels)(k * 17) {
+            let mut e = estimate(k + 1, k * 17 * MS, liquid);
+            e.foam_top_level = foam;
+            self.delivered = Some(e);
+        }
+        let inputs = Inputs {
+            time_ns: self.ms * MS,
+            tilt_rad: self.c.shaper().position_rad(),
+            arm_faults: 0,
+            estimate: self.delivered,
+            request,
+            refused_request: refused,
+        };
+        step(&mut self.c, &inputs)
+    }
+
+    /// Ticks until the controller is in `stage` (at most `limit_ms`);
+    /// returns that tick's outputs.
+    fn run_until(&mut self, stage: Stage, limit_ms: u64) -> Outputs {
+        while self.ms < limit_ms {
+            let out = self.tick(None, None);
+            if self.c.stage() == stage {
+                return out;
+            }
+        }
+        panic!("not in {stage:?} by {limit_ms} ms: {:?}", self.c.stage());
+    }
+}
+
+/// 5 % under the target 0.5 until 300 ms, then at it: the pour is done
+/// during the initial pour, and the can upright again about a second in.
+fn short_pour(capture_ms: u64) -> Option<(f32, f32)> {
+    let level = if capture_ms < 300 { 0.45 } else { 0.5 };
+    Some((level, level))
+}
+
+#[test]
+fn settling_ends_settled_with_flag_works() {
+    let config = ControllerConfig::default();
+    let mut s = Scripted::pour(config, 0.5, short_pour);
+    let returning = s.run_until(Stage::Returning, 5_000);
+    assert_eq!(returning.status.outcome(), Some(Outcome::Done));
+    let settling = s.run_until(Stage::Settling, 5_000);
+    let upright_ms = s.ms;
+    assert!(settling.status_due);
+    assert_eq!(settling.tilt_cmd_rad, 0.0);
+    assert_eq!(settling.status.outcome(), Some(Outcome::Done));
+    assert!(!settling.status.level_settled());
+    let pour_time_ms = settling.status.pour_time_ms;
+    assert!(pour_time_ms > 0.0);
+    let finished = s.run_until(Stage::Finished, upright_ms + 10_000);
+    let settled_after_ms = s.ms - upright_ms;
+    // The level was steady all along: settled as soon as allowed.
+    assert_eq!(settled_after_ms, config.settle_min_ms);
+    assert!(finished.status_due);
+    assert!(finished.status.level_settled());
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert_eq!(finished.status.liquid_level, 0.5);
+    // Settling does not count as pour time.
+    assert_eq!(finished.status.pour_time_ms, pour_time_ms);
+    assert!(!finished.motion_finished);
+    // Finished stays so, with its flag.
+    let later = s.tick(None, None);
+    assert_eq!(later.status.stage(), Some(Stage::Finished));
+    assert!(later.status.level_settled());
+}
+
+#[test]
+fn settling_head_that_stays_ends_at_deadline_works() {
+    // A head of 5 % that never comes down: the level never counts as
+    // settled, and Settling ends at its deadline without the flag.
+    let config = ControllerConfig {
+        settle_max_ms: 5_000,
+        foam_settle_wait_ms: 0,
+        ..ControllerConfig::default()
+    };
+    let mut s = Scripted::pour(config, 0.5, |capture_ms| {
+        short_pour(capture_ms).map(|(liquid, _)| (liquid, liquid + 0.05))
+    });
+    s.run_until(Stage::Settling, 5_000);
+    let upright_ms = s.ms;
+    let finished = s.run_until(Stage::Finished, upright_ms + 10_000);
+    assert_eq!(s.ms - upright_ms, config.settle_max_ms);
+    assert!(!finished.status.level_settled());
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert_eq!(finished.status.foam_top_level, 0.5f32 + 0.05);
+}
+
+#[test]
+fn settling_stale_perception_ends_without_flag_works() {
+    // The camera stops 1.5 s after the can is upright: Finished at the
+    // perception deadline, before the level could count as settled.
+    let config = ControllerConfig::default();
+    let mut probe = Scripted::pour(config, 0.5, short_pour);
+    probe.run_until(Stage::Settling, 5_000);
+    let camera_off_ms = probe.ms + 1_500;
+    let mut s = Scripted::pour(config, 0.5, |capture_ms| {
+        (capture_ms < camera_off_ms).then(|| short_pour(capture_ms).unwrap())
+    });
+    s.run_until(Stage::Settling, 5_000);
+    let finished = s.run_until(Stage::Finished, camera_off_ms + 5_000);
+    let last_capture_ms = (camera_off_ms - 1) / 17 * 17;
+    assert_eq!(
+        s.ms,
+        last_capture_ms + config.estimate_deadline_ms + 1,
+        "the tick after the deadline"
+    );
+    assert!(!finished.status.level_settled());
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+}
+
+#[test]
+fn settling_abort_finishes_at_once_works() {
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, short_pour);
+    s.run_until(Stage::Settling, 5_000);
+    for _ in 0..500 {
+        s.tick(None, None);
+    }
+    let out = s.tick(Some(PourRequest::abort(1)), None);
+    assert_eq!(out.status.stage(), Some(Stage::Finished));
+    assert_eq!(out.status.outcome(), Some(Outcome::Done), "outcome kept");
+    assert!(!out.status.level_settled());
+    assert!(out.status_due);
+    assert_eq!(out.tilt_cmd_rad, 0.0);
+}
+
+#[test]
+fn settling_arm_fault_finishes_with_robot_fault_works() {
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, short_pour);
+    s.run_until(Stage::Settling, 5_000);
+    s.ms += 1;
+    let mut out = Outputs::default();
+    let inputs = Inputs {
+        time_ns: s.ms * MS,
+        tilt_rad: 0.0,
+        arm_faults: 1,
+        estimate: s.delivered,
+        request: None,
+        refused_request: None,
+    };
+    s.c.step(&inputs, &mut out);
+    assert_eq!(out.status.stage(), Some(Stage::Finished));
+    assert_eq!(out.status.outcome(), Some(Outcome::RobotFault));
+    assert!(out.motion_finished);
+    assert!(!out.status.level_settled());
+}
+
+#[test]
+fn settle_wait_is_its_own_stage_works() {
+    // At the target under a head (the foamy pour above): the wait to
+    // observe is SettleWait, entered from the initial pour, announced at
+    // once, never HoldForFoam; the pour then returns and settles (the head
+    // stays: until the deadline).
+    let config = ControllerConfig {
+        settle_max_ms: 5_000,
+        ..ControllerConfig::default()
+    };
+    let mut c = foamy_pour(config, 0.6, 0.596, 0.656);
+    let mut stages = vec![c.stage()];
+    for ms in 31..20_000u64 {
+        let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.596, 0.656)), None);
+        let stage = out.status.stage().unwrap();
+        if stages.last() != Some(&stage) {
+            assert!(out.status_due, "{stage:?} announced");
+            stages.push(stage);
+        }
+        if stage == Stage::SettleWait {
+            assert!(f64::from(out.status.tilt_goal_rad) <= config.pour_min_tilt_rad + 1e-6);
+        }
+    }
+    assert_eq!(
+        stages,
+        [
+            Stage::InitialPour,
+            Stage::SettleWait,
+            Stage::Returning,
+            Stage::Settling,
+            Stage::Finished
+        ]
+    );
+    assert_eq!(c.outcome(), Outcome::Done);
+}
+
+#[test]
+fn refused_request_while_idle_is_invalid_works() {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    tick(&mut c, 0, None, None);
+    let inputs = Inputs {
+        time_ns: MS,
+        tilt_rad: 0.0,
+        arm_faults: 0,
+        estimate: None,
+        request: None,
+        refused_request: Some(11),
+    };
+    let out = step(&mut c, &inputs);
+    assert_eq!(out.status.stage(), Some(Stage::Finished));
+    assert_eq!(out.status.outcome(), Some(Outcome::InvalidRequest));
+    assert_eq!(out.status.request_id, 11);
+    assert!(out.status_due);
+    // Finished takes requests too: the next one is answered the same way.
+    let out = step(
+        &mut c,
+        &Inputs {
+            time_ns: 2 * MS,
+            refused_request: Some(12),
+            ..inputs
+        },
+    );
+    assert_eq!(out.status.outcome(), Some(Outcome::InvalidRequest));
+    assert_eq!(out.status.request_id, 12);
+}
+
+#[test]
+fn refused_request_while_pouring_is_ignored_works() {
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, |_| Some((0.2, 0.2)));
+    s.run_until(Stage::Pouring, 5_000);
+    let out = s.tick(None, Some(12));
+    assert_eq!(out.status.stage(), Some(Stage::Pouring));
+    assert_eq!(out.status.request_id, 1);
+    assert_eq!(out.status.outcome(), Some(Outcome::Pending));
+}
+
+#[test]
+fn refused_request_while_settling_is_ignored_works() {
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, short_pour);
+    s.run_until(Stage::Settling, 5_000);
+    let out = s.tick(None, Some(12));
+    assert_eq!(out.status.stage(), Some(Stage::Settling));
+    assert_eq!(out.status.request_id, 1);
+    assert_eq!(out.status.outcome(), Some(Outcome::Done));
+}

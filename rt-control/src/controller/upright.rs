@@ -1,0 +1,93 @@
+//! The stages that watch perception with the can upright, one function
+//! each: PrePour (is there a glass to pour into?) and Settling (has the
+//! level in it settled?). Each returns the tilt goal it wants, rad.
+
+use super::frames::FrameKind;
+use super::stage::StageState;
+use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S, UPRIGHT_RAD};
+use shared_types::{Outcome, NS_PER_MS};
+
+impl Controller {
+    /// PrePour: upright until perception shows a transparent container with
+    /// a valid level; `since_ns` is the request's tick.
+    pub(super) fn pre_pour(&mut self, since_ns: u64, now: u64) -> f64 {
+        let c = self.config;
+        let timeout_ns = c.prepour_timeout_ms * NS_PER_MS;
+        let kind = self.frames.newest_kind();
+        if kind == FrameKind::Valid && self.frames.fresh(now, c.estimate_fresh_ms) {
+            let Some(fit) = self.frames.fit() else {
+                return UPRIGHT_RAD;
+            };
+            if fit.liquid_at(now) >= self.pour.target_level {
+                return self.end_pour(self.pour.reached_outcome());
+            }
+            self.pour.start_tilting(now);
+            self.state = StageState::InitialPour;
+            return c.initial_tilt_rad;
+        }
+        let last_heard = self.frames.newest_capture_ns().unwrap_or(0).max(since_ns);
+        if now.saturating_sub(last_heard) > c.estimate_deadline_ms * NS_PER_MS {
+            return self.end_pour(Outcome::PerceptionTimeout);
+        }
+        let run_done = |run: Option<u64>| {
+            run.is_some_and(|s| now.saturating_sub(s.max(since_ns)) >= timeout_ns)
+        };
+        if kind == FrameKind::NoContainer && run_done(self.frames.absent_since_ns()) {
+            self.end_pour(Outcome::NoContainer)
+        } else if kind == FrameKind::Opaque && run_done(self.frames.opaque_since_ns()) {
+            self.end_pour(Outcome::OpaqueContainer)
+        } else if now.saturating_sub(since_ns) >= 2 * timeout_ns {
+            // Frames that flicker between kinds, or never a valid level.
+            let outcome = match kind {
+                FrameKind::NoContainer => Outcome::NoContainer,
+                FrameKind::Opaque => Outcome::OpaqueContainer,
+                _ => Outcome::PerceptionTimeout,
+            };
+            self.end_pour(outcome)
+        } else {
+            UPRIGHT_RAD
+        }
+    }
+
+    /// Settling: upright since `since_ns`; Finished with the level settled
+    /// once it is, after `settle_min_ms`; without at `settle_max_ms` or
+    /// when perception goes stale.
+    pub(super) fn settling(&mut self, since_ns: u64, now: u64) -> f64 {
+        let c = self.config;
+        let upright_ns = now.saturating_sub(since_ns);
+        if upright_ns >= c.settle_min_ms * NS_PER_MS && self.level_settled(now) {
+            self.state = StageState::Finished {
+                level_settled: true,
+            };
+        } else if upright_ns >= c.settle_max_ms * NS_PER_MS || self.perception_stale(now) {
+            self.state = StageState::Finished {
+                level_settled: false,
+            };
+        }
+        UPRIGHT_RAD
+    }
+
+    /// A fresh valid frame shows the head gone (foam top at most
+    /// `settle_head_max` above the liquid) and the level steady (the rate
+    /// of a stopped rise). Perception's foam-seen flag does not count: it
+    /// stays set on a glass whose head has gone (pour-sim's twin), and
+    /// SettleWait's test of a head gone ignores it too.
+    fn level_settled(&self, now: u64) -> bool {
+        let c = self.config;
+        let seen_now = self.frames.newest_kind() == FrameKind::Valid
+            && self.frames.fresh(now, c.estimate_fresh_ms);
+        let Some(fit) = self.frames.fit().filter(|_| seen_now) else {
+            return false;
+        };
+        fit.samples >= MIN_SAMPLES_TO_STOP
+            && fit.foam_top_at(now) - fit.liquid_at(now) <= c.settle_head_max
+            && fit.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
+    }
+
+    /// No valid estimate within `estimate_deadline_ms`.
+    fn perception_stale(&self, now: u64) -> bool {
+        self.frames
+            .valid_age_ns(now)
+            .is_none_or(|age| age > self.config.estimate_deadline_ms * NS_PER_MS)
+    }
+}
