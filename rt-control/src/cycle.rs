@@ -145,6 +145,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
                 arm_faults: state.faults,
                 estimate,
                 request: if k == missed { request } else { None },
+                refused_request: None,
             };
             controller.step(&inputs, &mut outputs);
         }
