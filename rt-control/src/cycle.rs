@@ -122,10 +122,16 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
             estimate = Some(usable);
         }
         let mut request = None;
+        let mut refused_request = None;
         while let Some(sample) = requests.receive().context("receiving a request")? {
             match sample.validate() {
                 Ok(()) => request = Some(*sample),
-                Err(why) => refused.request(why),
+                Err(why) => {
+                    refused.request(why);
+                    // Answered, not dropped: the sender sees InvalidRequest
+                    // under its id (an id of 0 names nobody).
+                    refused_request = Some(sample.request_id).filter(|&id| id != 0);
+                }
             }
         }
         if stopping.is_some() && request.is_none() && controller.request_id() != 0 {
@@ -145,7 +151,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
                 arm_faults: state.faults,
                 estimate,
                 request: if k == missed { request } else { None },
-                refused_request: None,
+                refused_request: if k == missed { refused_request } else { None },
             };
             controller.step(&inputs, &mut outputs);
         }

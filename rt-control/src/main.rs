@@ -18,6 +18,10 @@ struct Args {
     /// Controller configuration (TOML; missing keys take their defaults).
     #[arg(long)]
     config: Option<std::path::PathBuf>,
+    /// Least time upright after a pour before the final level, ms, instead
+    /// of the configuration's `settle_min_ms`.
+    #[arg(long)]
+    settle_min_ms: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -37,6 +41,14 @@ fn main() -> ExitCode {
             }
         }
     };
+    let config = ControllerConfig {
+        settle_min_ms: args.settle_min_ms.unwrap_or(config.settle_min_ms),
+        ..config
+    };
+    if let Err(e) = config.validate() {
+        eprintln!("rt-control: {e}");
+        return ExitCode::FAILURE;
+    }
     match cycle::run(&args.instance, config) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
