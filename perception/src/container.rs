@@ -17,10 +17,62 @@ use crate::Rgb8;
 const EDGE_GREY: f32 = 12.0;
 /// A wall is a column with an edge on at least this many rows.
 const WALL_MIN_ROWS: u32 = 25;
-/// Rows sampled for the wall search.
+/// Rows sampled for the wall search: every other one (a wall spans a
+/// hundred rows or more).
 const ROW_STEP: usize = 2;
 /// Narrowest container we look for, px.
 const MIN_WIDTH_PX: usize = 20;
+/// Shortest container we look for (walls, rim to base), px: half the
+/// narrowest one's width.
+const MIN_HEIGHT_PX: f32 = MIN_WIDTH_PX as f32 * 0.5;
+/// A wall line ending this near the image's top or bottom leaves the
+/// image, px: part of the room or a stream from above.
+const IMAGE_BORDER_PX: f32 = 2.0;
+/// Two walls' ends are on the same row within this, px, plus a share of
+/// the walls' length ...
+const ENDS_APART_PX: f32 = 4.0;
+/// ... this share for the tops, which meet the rim ...
+const TOPS_APART_SHARE: f32 = 0.06;
+/// ... and this one for the bottoms, which fade out with the base's curve
+/// (a bowl's), the noise, and what is inside.
+const BOTTOMS_APART_SHARE: f32 = 0.15;
+
+// The rim's and the base's ellipses.
+
+/// The rim's crossings of the centre column are looked for from this share
+/// of the walls' half width above the walls' tops ...
+const RIM_SEARCH_ABOVE_SHARE: f32 = 0.7;
+/// ... to this share below (a rim's half minor axis over its half width is
+/// the sine of the angle the camera looks down onto it: 0.6 at 37 deg).
+const RIM_SEARCH_BELOW_SHARE: f32 = 0.6;
+/// The rim's centre lies within its half minor axis plus this of the
+/// walls' tops, px: the silhouette ends at the rim's widest.
+const RIM_CENTRE_SLACK_PX: f32 = 4.0;
+/// Share of the walls' length whose top may be lost against a background
+/// as bright as the body (a white mug before a white wall): the rim may sit
+/// that much above the lines' start.
+const LOST_TOP_SHARE: f32 = 0.25;
+/// The base's crossings are looked for from this share of the walls' half
+/// width above the walls' end (a bowl's walls fade out above its base) ...
+const BASE_SEARCH_ABOVE_SHARE: f32 = 0.9;
+/// ... to this share below it.
+const BASE_SEARCH_BELOW_SHARE: f32 = 0.5;
+
+// The camera.
+
+/// A D435 colour stream's focal length at 640x480, px (its factory
+/// calibration reports fx = fy of 605-620 px; sim/data/cameras uses 615).
+const D435_FOCAL_PX: f32 = 615.0;
+/// The image width `D435_FOCAL_PX` is for, px.
+const D435_WIDTH_PX: f32 = 640.0;
+/// The pitch from the ellipses is searched from this far above the pitch
+/// at which the rim's back would sit on the horizon, rad: the ratios'
+/// pole lies there.
+const HORIZON_MARGIN_RAD: f32 = 1e-3;
+/// Lowest pitch searched, rad (the camera 11 deg up) ...
+const PITCH_MIN_RAD: f32 = -0.2;
+/// ... highest, rad (69 deg down, nearly from above).
+const PITCH_MAX_RAD: f32 = 1.2;
 
 /// Where the container is in the image, px (continuous coordinates: the
 /// centre of pixel row `i` is at `i + 0.5`).
@@ -97,8 +149,8 @@ impl ContainerView {
         // the horizon. Pitches under that make the ratios pass through a
         // pole, where the gap changes sign without a root.
         let rim_back = self.rim_row_px - self.rim_half_minor_px;
-        let above_rim = -((rim_back - camera.cy_px) / camera.focal_px).atan() + 1e-3;
-        let (lo, hi) = (above_rim.max(-0.2f32), 1.2f32);
+        let above_rim = -((rim_back - camera.cy_px) / camera.focal_px).atan() + HORIZON_MARGIN_RAD;
+        let (lo, hi) = (above_rim.max(PITCH_MIN_RAD), PITCH_MAX_RAD);
         if gap(lo).signum() == gap(hi).signum() {
             return None;
         }
@@ -127,7 +179,7 @@ impl Intrinsics {
     /// A D435 colour stream's nominal intrinsics for a `width` x `height` image.
     pub fn d435(width: usize, height: usize) -> Intrinsics {
         Intrinsics {
-            focal_px: 615.0 * width as f32 / 640.0,
+            focal_px: D435_FOCAL_PX * width as f32 / D435_WIDTH_PX,
             cx_px: width as f32 / 2.0,
             cy_px: height as f32 / 2.0,
         }
@@ -200,21 +252,30 @@ pub fn find_walls_in(
 /// the rim and the contents' highest reach, which what is poured in does not
 /// change), within `tolerance_px` of its column.
 pub fn walls_still_there(frame: &Rgb8, walls: &Walls, tolerance_px: f32) -> bool {
-    const SHARE: f32 = 0.6;
+    /// Share of the wall line checked, from its top (the upper half).
+    const CHECKED_SHARE: f32 = 0.5;
+    /// Fewer rows than this to check: too short a wall to tell.
+    const MIN_ROWS: usize = 4;
+    /// Share of the checked rows that must show the edge ("most rows").
+    const EDGE_ROWS_SHARE: f32 = 0.6;
+    /// The search reaches this many columns further inward than outward:
+    /// the silhouette's column is the wall's outer side.
+    const INWARD_PX: usize = 4;
     let (w, h) = (frame.width, frame.height);
     let top = (walls.top_px.max(1.0)) as usize;
-    let half = (walls.top_px + 0.5 * (walls.bottom_px - walls.top_px)) as usize;
+    let half = (walls.top_px + CHECKED_SHARE * (walls.bottom_px - walls.top_px)) as usize;
     let rows = top..half.min(h - 1);
-    if rows.len() < 4 {
+    if rows.len() < MIN_ROWS {
         return false;
     }
+    // One more column: the gradient spans a pixel either side.
     let reach = tolerance_px.ceil() as usize + 1;
     let has_edges = |column: f32, inward: bool| {
         let c = column.max(0.0) as usize;
         let (from, to) = if inward {
-            (c.saturating_sub(reach), c + reach + 4)
+            (c.saturating_sub(reach), c + reach + INWARD_PX)
         } else {
-            (c.saturating_sub(reach + 4), c + reach)
+            (c.saturating_sub(reach + INWARD_PX), c + reach)
         };
         let (from, to) = (from.max(1), to.min(w - 1));
         let on = rows
@@ -223,7 +284,7 @@ pub fn walls_still_there(frame: &Rgb8, walls: &Walls, tolerance_px: f32) -> bool
                 (from..to).any(|x| (frame.grey(x + 1, y) - frame.grey(x - 1, y)).abs() > EDGE_GREY)
             })
             .count();
-        on as f32 >= SHARE * rows.len() as f32
+        on as f32 >= EDGE_ROWS_SHARE * rows.len() as f32
     };
     has_edges(walls.left_px, true) && has_edges(walls.right_px, false)
 }
@@ -242,7 +303,6 @@ fn search_walls(
     }
     scratch.column_edges.clear();
     scratch.column_edges.resize(w, 0);
-    // Every other row: a wall spans a hundred rows or more.
     for y in (0..h).step_by(ROW_STEP) {
         let row = &frame.pixels[y * w * 3..(y + 1) * w * 3];
         let grey = |x: usize| {
@@ -279,8 +339,8 @@ fn search_walls(
             continue;
         }
         let start = x;
-        // A curved wall (a bowl's) leaves its edge in one column for a few
-        // rows only: columns a gap or two apart belong to one run.
+        /// A curved wall (a bowl's) leaves its edge in one column for a
+        /// few rows only: columns up to this far apart belong to one run.
         const GAP_COLUMNS: usize = 3;
         loop {
             while x < x_to && is_wall(x) {
@@ -295,7 +355,7 @@ fn search_walls(
         // the room (or a stream from above), not a container standing in
         // full view.
         if let Some((top, bottom)) = wall_extent(frame, start..x, scratch) {
-            if top >= 2.0 && bottom <= h as f32 - 2.0 {
+            if top >= IMAGE_BORDER_PX && bottom <= h as f32 - IMAGE_BORDER_PX {
                 runs.push(WallRun {
                     start,
                     end: x,
@@ -320,8 +380,8 @@ fn search_walls(
             // the base depends on its curve (a bowl's) and the noise, and
             // once it holds something, on what is inside: a known
             // container's walls (`!need_rim`) are matched by their tops.
-            let tolerance = 4.0 + 0.06 * length;
-            let base_tolerance = 4.0 + 0.15 * length;
+            let tolerance = ENDS_APART_PX + TOPS_APART_SHARE * length;
+            let base_tolerance = ENDS_APART_PX + BOTTOMS_APART_SHARE * length;
             // One wall's upper part may be lost against a background as
             // bright as the body (the lit side of a white mug before a white
             // wall): with a rim to check against, the higher top counts.
@@ -343,7 +403,7 @@ fn search_walls(
             let wider =
                 best.is_none_or(|w| walls.right_px - walls.left_px > w.right_px - w.left_px);
             if wider
-                && walls.bottom_px > walls.top_px + MIN_WIDTH_PX as f32 * 0.5
+                && walls.bottom_px > walls.top_px + MIN_HEIGHT_PX
                 && (!need_rim || rim_between(frame, &walls).is_some())
             {
                 best = Some(walls);
@@ -365,16 +425,17 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
     let (back, front) = ellipse_crossings(
         frame,
         centre,
-        top - 0.7 * half_width,
-        top + 0.6 * half_width,
+        top - RIM_SEARCH_ABOVE_SHARE * half_width,
+        top + RIM_SEARCH_BELOW_SHARE * half_width,
         true,
     )?;
     let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
     // The walls' upper part may be lost against a background as bright as
     // the body (a white mug before a white wall): the rim may then sit
     // above where their lines start, never below.
-    let lost = 0.25 * (walls.bottom_px - walls.top_px);
-    (middle - top <= half_minor + 4.0 && top - middle <= half_minor + 4.0 + lost)
+    let lost = LOST_TOP_SHARE * (walls.bottom_px - walls.top_px);
+    (middle - top <= half_minor + RIM_CENTRE_SLACK_PX
+        && top - middle <= half_minor + RIM_CENTRE_SLACK_PX + lost)
         .then_some((back, front))
 }
 
@@ -398,8 +459,8 @@ pub fn find_container(
     let Some((bottom_back, bottom_front)) = ellipse_crossings(
         frame,
         centre,
-        bottom - 0.9 * half_width,
-        bottom + 0.5 * half_width,
+        bottom - BASE_SEARCH_ABOVE_SHARE * half_width,
+        bottom + BASE_SEARCH_BELOW_SHARE * half_width,
         false,
     ) else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
@@ -408,7 +469,7 @@ pub fn find_container(
         0.5 * (bottom_back + bottom_front),
         0.5 * (bottom_front - bottom_back),
     );
-    if bottom_row < rim_row + MIN_WIDTH_PX as f32 * 0.5 {
+    if bottom_row < rim_row + MIN_HEIGHT_PX {
         return None;
     }
     let mut view = ContainerView {
@@ -459,7 +520,7 @@ fn opaque_without_base(
         transparent: false,
         profile: None,
     };
-    if view.bottom_row_px < rim_row_px + MIN_WIDTH_PX as f32 * 0.5 {
+    if view.bottom_row_px < rim_row_px + MIN_HEIGHT_PX {
         return None;
     }
     (!looks_transparent(frame, &view)).then_some(view)
@@ -468,13 +529,28 @@ fn opaque_without_base(
 /// Outermost columns of the rim's highlight, near the walls' tops, to
 /// sub-pixel precision: where its ellipse is widest.
 fn rim_sides(frame: &Rgb8, view: &ContainerView) -> Option<(f32, f32)> {
+    /// A highlight stands out this much from both sides, grey levels.
     const MIN_RIDGE_GREY: f32 = 15.0;
+    /// ... from the pixels this far either side, px.
+    const RIDGE_REACH_PX: usize = 2;
+    /// Rows searched above the rim's centre row, where its ellipse is
+    /// widest, px ...
+    const ROWS_ABOVE_PX: f32 = 6.0;
+    /// ... and below it, px.
+    const ROWS_BELOW_PX: f32 = 7.0;
+    /// Columns searched inward from each wall, share of the width ...
+    const INWARD_SHARE: f32 = 0.1;
+    /// ... and outward, px.
+    const OUTWARD_PX: usize = 4;
+    /// Columns kept from the image's sides: a ridge's sub-pixel peak reads
+    /// one column beyond its reach.
+    const EDGE_COLUMNS: usize = RIDGE_REACH_PX + 1;
     let width = view.right_px - view.left_px;
-    let rows = (view.rim_row_px - 6.0).max(2.0) as usize
-        ..((view.rim_row_px + 7.0) as usize).min(frame.height - 2);
+    let rows = (view.rim_row_px - ROWS_ABOVE_PX).max(2.0) as usize
+        ..((view.rim_row_px + ROWS_BELOW_PX) as usize).min(frame.height - 2);
     let ridge = |x: usize, y: usize| {
         let here = frame.grey(x, y);
-        (here - frame.grey(x - 2, y)).min(here - frame.grey(x + 2, y))
+        (here - frame.grey(x - RIDGE_REACH_PX, y)).min(here - frame.grey(x + RIDGE_REACH_PX, y))
     };
     // The strongest ridge of each row within `columns`, outermost over rows.
     let side = |columns: std::ops::Range<usize>, outward: f32| {
@@ -496,10 +572,13 @@ fn rim_sides(frame: &Rgb8, view: &ContainerView) -> Option<(f32, f32)> {
     };
     let left = view.left_px as usize;
     let right = view.right_px as usize;
-    let reach = (0.1 * width) as usize;
-    let left_side = side(left.saturating_sub(4).max(3)..left + reach, -1.0)?;
+    let reach = (INWARD_SHARE * width) as usize;
+    let left_side = side(
+        left.saturating_sub(OUTWARD_PX).max(EDGE_COLUMNS)..left + reach,
+        -1.0,
+    )?;
     let right_side = side(
-        right.saturating_sub(reach)..(right + 4).min(frame.width - 3),
+        right.saturating_sub(reach)..(right + OUTWARD_PX).min(frame.width - EDGE_COLUMNS),
         1.0,
     )?;
     Some((left_side, right_side))
@@ -520,7 +599,8 @@ fn wall_extent(
             x >= 1 && x + 1 < w && (frame.grey(x + 1, y) - frame.grey(x - 1, y)).abs() > EDGE_GREY
         });
     }
-    const GAP: usize = 3;
+    /// Gaps of up to this many rows without an edge do not end a run.
+    const GAP_ROWS: usize = 3;
     let (mut best, mut start, mut last_on, mut gap) = ((0, 0), None, 0, 0);
     for y in 0..h {
         if scratch.rows[y] {
@@ -531,7 +611,7 @@ fn wall_extent(
             gap = 0;
         } else if let Some(s) = start {
             gap += 1;
-            if gap > GAP {
+            if gap > GAP_ROWS {
                 if last_on - s > best.1 - best.0 {
                     best = (s, last_on);
                 }
@@ -557,9 +637,22 @@ fn ellipse_crossings(
     to: f32,
     bright: bool,
 ) -> Option<(f32, f32)> {
+    /// The centre column's grey is the mean of this many columns either
+    /// side as well: less noise.
+    const HALF_COLUMNS: usize = 2;
+    /// A line is compared with the rows this far above and below it (a
+    /// line stands out from both, a step from one only).
+    const REACH_ROWS: usize = 3;
+    /// A crossing stands out this much from both sides, grey levels.
+    const MIN_RIDGE_GREY: f32 = 6.0;
+    /// The two crossings lie at least this many rows apart (one line is
+    /// one crossing).
+    const MIN_APART_ROWS: usize = 4;
+    /// Fewer rows than this to search hold no two crossings.
+    const MIN_SPAN_ROWS: usize = 6;
     let xc = centre_x as usize;
-    let x0 = xc.saturating_sub(2);
-    let x1 = (xc + 2).min(frame.width - 1);
+    let x0 = xc.saturating_sub(HALF_COLUMNS);
+    let x1 = (xc + HALF_COLUMNS).min(frame.width - 1);
     let profile = |y: usize| -> f32 {
         (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
     };
@@ -567,16 +660,16 @@ fn ellipse_crossings(
     // the wall behind) only from one.
     let ridge = |y: usize| -> f32 {
         let sign = if bright { 1.0 } else { -1.0 };
-        let (above, here, below) = (profile(y - 3), profile(y), profile(y + 3));
+        let (above, here, below) = (profile(y - REACH_ROWS), profile(y), profile(y + REACH_ROWS));
         (sign * (here - above)).min(sign * (here - below))
     };
-    let y0 = (from.max(4.0)) as usize;
-    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(5));
-    if y1 <= y0 + 6 {
+    // A peak's neighbours are ridges too: rows a reach and one more away
+    // must be in the image.
+    let y0 = (from.max((REACH_ROWS + 1) as f32)) as usize;
+    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(REACH_ROWS + 2));
+    if y1 <= y0 + MIN_SPAN_ROWS {
         return None;
     }
-    const MIN_RIDGE_GREY: f32 = 6.0;
-    const MIN_APART_ROWS: usize = 4;
     let peaks = |skip: Option<usize>| {
         (y0..y1)
             .filter(|&y| skip.is_none_or(|s| y.abs_diff(s) >= MIN_APART_ROWS))
@@ -610,20 +703,43 @@ fn subpixel(before: f32, at: f32, after: f32) -> f32 {
 /// camera sees of what is behind; rows on the rim's near highlight are
 /// skipped.
 fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
+    /// Rows start and end this far inside the rim's and the base's backs,
+    /// px: clear of their highlight and ring.
+    const INSIDE_ROWS_PX: f32 = 3.0;
+    /// The inside is the middle of the silhouette, its half width over this
+    /// either side of the centre: clear of the walls' refraction.
+    const INSIDE_HALF_WIDTH_DIVISOR: f32 = 3.0;
+    /// The outside starts this far from each wall, px ...
+    const OUTSIDE_NEAR_PX: usize = 6;
+    /// ... and ends this far.
+    const OUTSIDE_FAR_PX: usize = 16;
+    /// Every other row: enough for a mean.
+    const ROW_STEP: usize = 2;
+    /// Rows within this of the rim's front show its near highlight, px.
+    const RIM_FRONT_PX: f32 = 3.0;
+    /// An outside this dark gives no ratio, grey levels.
+    const OUTSIDE_MIN_GREY: f32 = 1.0;
+    /// A glass's inside differs from its outside by at most this share on
+    /// average (refraction shifts the background, the glass tints it); an
+    /// opaque body's differs by more.
+    const MAX_DIFFERENCE_SHARE: f32 = 0.25;
     let rim_front = view.rim_row_px + view.rim_half_minor_px;
-    let y0 = (view.rim_row_px - view.rim_half_minor_px + 3.0).max(0.0) as usize;
-    let y1 = (view.bottom_row_px - view.bottom_half_minor_px - 3.0).max(0.0) as usize;
+    let y0 = (view.rim_row_px - view.rim_half_minor_px + INSIDE_ROWS_PX).max(0.0) as usize;
+    let y1 = (view.bottom_row_px - view.bottom_half_minor_px - INSIDE_ROWS_PX).max(0.0) as usize;
     let xc = view.centre_px();
     let a = view.half_width_px();
-    let inner = ((xc - a / 3.0) as usize, (xc + a / 3.0) as usize);
-    let left_out =
-        (view.left_px as usize).saturating_sub(16)..(view.left_px as usize).saturating_sub(6);
-    let right_out = (view.right_px as usize + 6).min(frame.width - 1)
-        ..(view.right_px as usize + 16).min(frame.width - 1);
+    let inner = (
+        (xc - a / INSIDE_HALF_WIDTH_DIVISOR) as usize,
+        (xc + a / INSIDE_HALF_WIDTH_DIVISOR) as usize,
+    );
+    let left_out = (view.left_px as usize).saturating_sub(OUTSIDE_FAR_PX)
+        ..(view.left_px as usize).saturating_sub(OUTSIDE_NEAR_PX);
+    let right_out = (view.right_px as usize + OUTSIDE_NEAR_PX).min(frame.width - 1)
+        ..(view.right_px as usize + OUTSIDE_FAR_PX).min(frame.width - 1);
     let (mut diff, mut rows) = (0.0, 0);
     for y in (y0..y1.min(frame.height))
-        .step_by(2)
-        .filter(|&y| (y as f32 + 0.5 - rim_front).abs() > 3.0)
+        .step_by(ROW_STEP)
+        .filter(|&y| (y as f32 + 0.5 - rim_front).abs() > RIM_FRONT_PX)
     {
         let mean = |xs: std::ops::Range<usize>| {
             let n = xs.len().max(1) as f32;
@@ -631,10 +747,10 @@ fn looks_transparent(frame: &Rgb8, view: &ContainerView) -> bool {
         };
         let inside = mean(inner.0..inner.1);
         let outside = 0.5 * (mean(left_out.clone()) + mean(right_out.clone()));
-        if outside > 1.0 {
+        if outside > OUTSIDE_MIN_GREY {
             diff += (inside - outside).abs() / outside;
             rows += 1;
         }
     }
-    rows > 0 && diff / rows as f32 <= 0.25
+    rows > 0 && diff / rows as f32 <= MAX_DIFFERENCE_SHARE
 }

@@ -1,6 +1,7 @@
 //! One LevelEstimate per frame: container check, empty-container reference
 //! and levels, with all buffers allocated once.
 
+use crate::confidence;
 use crate::container::{
     self, find_container, find_walls, find_walls_in, ContainerView, Intrinsics, Walls,
 };
@@ -16,6 +17,14 @@ const MOVED_PX: f32 = 4.0;
 /// Frames in a row without the walls where they were before the container
 /// counts as gone or moved (a sixth of a second at 60 Hz).
 const MISSED_BEFORE_GONE: u32 = 10;
+/// Walls not where they were are looked for within this of their old
+/// columns, px (three times `MOVED_PX`, and 8 more): room to find them
+/// well past `MOVED_PX`, where a move is told from noise.
+const SEARCH_MARGIN_PX: f32 = 3.0 * MOVED_PX + 8.0;
+/// Walls within this of the previous frame's stand still for the
+/// reference, px: walls are found on whole columns, so one column of
+/// jitter is still.
+const STILL_PX: f32 = 1.5;
 
 /// Turns frames into estimates.
 #[derive(Debug)]
@@ -93,9 +102,8 @@ impl Estimator {
         let seen = match self.walls {
             Some(w) if container::walls_still_there(frame, &w, MOVED_PX) => Some(w),
             Some(w) => {
-                let margin = 3.0 * MOVED_PX + 8.0;
-                let from = (w.left_px - margin).max(0.0) as usize;
-                let to = (w.right_px + margin) as usize;
+                let from = (w.left_px - SEARCH_MARGIN_PX).max(0.0) as usize;
+                let to = (w.right_px + SEARCH_MARGIN_PX) as usize;
                 find_walls_in(frame, from..to, &mut self.container_scratch)
             }
             None => find_walls(frame, &mut self.container_scratch),
@@ -117,14 +125,14 @@ impl Estimator {
             // Not seen this frame (the controller times a lasting absence),
             // but the reference is kept for when it shows again.
             self.missed += 1;
-            out.confidence = 0.3;
+            out.confidence = confidence::WALLS_MISSED;
             return out;
         } else {
             // A different container, placement, or none.
             self.reset();
         }
         let Some(seen) = seen else {
-            out.confidence = 0.7;
+            out.confidence = confidence::NO_CONTAINER;
             return out;
         };
         out.container_present = true;
@@ -132,13 +140,13 @@ impl Estimator {
             self.gather(frame, &seen);
             out.container_transparent = self.view.is_some_and(|v| v.transparent);
             out.flags |= LevelEstimate::FLAG_NO_REFERENCE;
-            out.confidence = 0.5;
+            out.confidence = confidence::GATHERING_REFERENCE;
             return out;
         };
         out.container_transparent = view.transparent;
         if !view.transparent {
             // The contents of an opaque container cannot be seen.
-            out.confidence = 0.8;
+            out.confidence = confidence::OPAQUE;
             return out;
         }
         let Some(reference) = Rgb8::new(frame.width, frame.height, &self.reference) else {
@@ -164,7 +172,7 @@ impl Estimator {
         let bytes = frame.width * frame.height * 3;
         let still = self
             .gathering_walls
-            .is_some_and(|v| v.same_place(seen, 1.5));
+            .is_some_and(|v| v.same_place(seen, STILL_PX));
         if !still || self.gathered == 0 {
             self.gathering.clear();
             self.gathering.resize(bytes, 0);

@@ -12,26 +12,228 @@
 //! and a later frame, and the room's light with it: every frame is compared
 //! with the reference scaled by the gain measured on the background beside
 //! the container ([`exposure_ratio`]), where nothing is ever poured.
+//!
+//! [`measure_levels`] runs in steps, one function each, top to bottom:
+//! the exposure gain ([`exposure_ratio`]), the `Window` searched, the
+//! statistics of each of its rows (`measure_row`), the threshold of a
+//! changed row from the noise above the rim (`changed_row_threshold`), the
+//! top of the contents (`contents_top`), the back edge there (`back_edge`),
+//! the block of foam below it (`foam_block`), what the rows show
+//! (`what_is_seen`) and the levels of that (`levels_of`). How `confidence`
+//! is built is in `confidence.rs`.
+//!
+//! Units: `_SUM` is a change summed over the three colour channels, grey
+//! levels (0-765); `_GREY` a grey level (0-255); `_ROWS` a count of image
+//! rows, `_PX` a distance in pixels; `_RATIO` a frame's brightness over the
+//! reference's; `_SHARE` a fraction of what its line names. No real camera
+//! frame has been measured yet: unless its line says otherwise, a value was
+//! set against the renders of `tests/tests/perception_on_renders.rs` (three
+//! cameras under perturbation, cola with and without foam, beer, MTN DEW,
+//! water, the cup and the bowl, the stream in front).
 
+use crate::confidence;
 use crate::container::Intrinsics;
 use crate::{ContainerView, Rgb8};
+use std::ops::Range;
 
 /// Scale of a clear change: the 70th percentile over the centre band of
 /// the summed absolute RGB difference (sensor noise of 2 grey levels gives
 /// about 7-10).
-const CHANGED_SUM: f32 = 16.0;
+pub(crate) const CLEAR_CHANGE_SUM: f32 = 16.0;
 /// A row changed when that percentile exceeds this, or the frame's noise
-/// floor plus `NOISE_MARGIN`: water on a plain table changes a row by
+/// floor plus `NOISE_MARGIN_SUM`: water on a plain table changes a row by
 /// little more than the noise (its surface reflects a wall of much the same
 /// colour), and four changed rows of six are needed to start the contents.
-const CHANGED_MIN: f32 = 10.0;
-const NOISE_MARGIN: f32 = 3.0;
+const CHANGED_ROW_MIN_SUM: f32 = 10.0;
+/// A row changed when it stands this far above the frame's noise floor
+/// (and above `CHANGED_ROW_MIN_SUM`).
+const NOISE_MARGIN_SUM: f32 = 3.0;
+/// A pixel's channels saturate at the top of their 8 bits: the reference
+/// scaled up by the exposure gain cannot show more.
+const SATURATED_GREY: f32 = 255.0;
+
+// The background beside the container, for the exposure gain.
+
+/// Background columns start this far out from each wall, px: clear of the
+/// glass's refraction and of the stream, which falls inside.
+const BACKGROUND_NEAR_PX: usize = 6;
+/// ... and end this far out, px: the background right beside the container.
+const BACKGROUND_FAR_PX: usize = 24;
+/// Every other row and column: plenty of pixels for a median, at a quarter
+/// of the reads.
+const BACKGROUND_STEP_PX: usize = 2;
+/// Reference grey levels a ratio is taken on: darker ones are mostly
+/// noise, brighter ones may be clipped.
+const EXPOSURE_GREY: Range<f32> = 16.0..240.0;
+/// Fewer usable background pixels than this: too little seen, gain 1.
+const EXPOSURE_MIN_PIXELS: usize = 32;
+/// Lowest gain believed: far beyond the camera's drift (a few %) and the
+/// room's light (0.88-1.10 in sim/data/cameras), it only caps a background
+/// that itself changed (a hand beside the container).
+const EXPOSURE_RATIO_MIN: f32 = 0.5;
+/// Highest gain believed, as `EXPOSURE_RATIO_MIN`.
+const EXPOSURE_RATIO_MAX: f32 = 2.0;
+
+// The window searched.
+
+/// Rows searched above the rim's back, px: a surface at the rim has its back
+/// edge there, and its ramp's tail (or a head) above it.
+const ABOVE_RIM_PX: f32 = 3.0;
+/// Rows searched below the base's front, px: the plateau under a low level
+/// reaches past it.
+const BELOW_BASE_PX: f32 = 2.0;
+/// A window of no more rows than this has no level to find (a container
+/// too small or too far for the camera).
+const MIN_WINDOW_ROWS: usize = 4;
+/// Half width of the centre band, share of the silhouette's half width:
+/// clear of the walls' refraction and highlights.
+const BAND_HALF_WIDTH_SHARE: f32 = 0.45;
+/// The contents' first row is looked for down to this far above the base's
+/// front, px: a block of changed rows needs rows below its first.
+const TOP_SEARCH_ABOVE_BASE_PX: f32 = 2.0;
+
+// One row's statistics.
+
+/// Percentile of a row's changes that measures it: a clear drink shows as
+/// a refracted (shifted) background that differs at most, not all, pixels
+/// of a row, while the stream covers too few of them to matter.
+const CHANGE_PERCENTILE: f32 = 0.7;
+/// A row whose median change exceeds `STRONG_CHANGE_SUM` changed at most of
+/// its pixels (a dark drink, foam): the median measures it.
+const STRONG_CHANGE_PERCENTILE: f32 = 0.5;
+/// A strong change: four clear ones.
+const STRONG_CHANGE_SUM: f32 = 4.0 * CLEAR_CHANGE_SUM;
+/// Foam is opaque: it changes a row by more than a clear change.
+const FOAM_MIN_CHANGE_SUM: f32 = 2.0 * CLEAR_CHANGE_SUM;
 /// Foam is white or cream (a chroma of at most about 0.45); a tinted drink
 /// seen through the wall (beer, MTN DEW) is far more saturated (0.8-1.1).
 const FOAM_CHROMA_MAX: f32 = 0.7;
+/// Foam brightens what was behind it by more than this; a clear drink
+/// brightens a dark table by its tint, by about 1.1.
+const FOAM_BRIGHTER_RATIO: f32 = 1.2;
+/// Or it is about as bright as what was behind it (above this) ...
+const FOAM_AS_BRIGHT_RATIO: f32 = 0.9;
+/// ... with its own colour: a chroma this much above the reference's
+/// (cream before a white wall).
+const FOAM_OWN_CHROMA: f32 = 0.1;
+
+// The noise floor above the rim.
+
+/// Rows of the noise floor end this far above the rim's back, px: clear
+/// of the rim's highlight and a head above it.
+const NOISE_GAP_ABOVE_RIM_PX: f32 = 4.0;
+/// Rows the noise floor is the median of.
+const NOISE_ROWS: usize = 20;
+
+// The contents' top: the topmost block of changed rows.
+
+/// A block is this many rows (off the rim's highlight) ...
+const BLOCK_ROWS: usize = 6;
+/// ... of which at least this many changed ...
+const BLOCK_CHANGED_ROWS: usize = 4;
+/// ... and its first this many all changed (one changed row is noise).
+const BLOCK_LEADING_ROWS: usize = 2;
+/// Rows whose centre lies within this of the rim's front, rows, show the
+/// rim's highlight rather than what is behind it.
+const RIM_HIGHLIGHT_HALF_ROWS: f32 = 1.5;
+
+// The back edge of the topmost surface.
+
+/// A row above the changed ones is the ramp's tail when it changed this
+/// much more than the noise floor above it.
+const TAIL_ABOVE_FLOOR_SUM: f32 = 4.0;
+/// The noise floor above the changed rows ends this many rows above the
+/// contents' top: clear of the ramp's faint first rows.
+const FLOOR_GAP_ROWS: usize = 3;
+/// Once a tail has been followed up, the floor is taken again, ending this
+/// many rows above the tail's first row.
+const FLOOR_GAP_ABOVE_TAIL_ROWS: usize = 2;
+/// A noise floor needs this many rows; with fewer, `DEFAULT_FLOOR_SUM`.
+const FLOOR_MIN_ROWS: usize = 3;
+/// Noise floor taken when too few rows lie above the changed ones (a
+/// surface near the rim).
+const DEFAULT_FLOOR_SUM: f32 = 5.0;
+/// Rows below the contents' top whose median is the plateau: the change
+/// under the surface, past the ramp.
+const PLATEAU_ROWS: usize = 12;
+/// The ramp's rows reach this share of the way up to the plateau.
+const RAMP_END_SHARE: f32 = 0.5;
+/// The ramp's straight part starts at twice the tail's height above the
+/// floor: well above the noise.
+const FIT_LOW_ABOVE_FLOOR_SUM: f32 = 2.0 * TAIL_ABOVE_FLOOR_SUM;
+/// ... and ends this share of the way up to the plateau: below its bend.
+const FIT_HIGH_SHARE: f32 = 0.6;
+/// A ramp is at most this many rows: no more are fitted, and the edge is
+/// put no further above the first changed row.
+const RAMP_MAX_ROWS: f32 = 24.0;
+/// Fewer fitted rows than this make no line.
+const FIT_MIN_ROWS: f32 = 4.0;
+/// Rows so bunched that `n * syy - sy^2` is below this make no line.
+const FIT_MIN_SPREAD: f32 = 1e-3;
+/// A ramp climbs across its fitted rows by at least this share of the
+/// span it was fitted in (low to high).
+const RAMP_MIN_CLIMB_SHARE: f32 = 0.5;
+/// The row above a sharp edge is crossed by it when it changed by more than
+/// this share of the step ...
+const PARTIAL_ROW_MIN_SHARE: f32 = 0.05;
+/// ... and the first changed row by at least this share more than it.
+const PARTIAL_STEP_MIN_SHARE: f32 = 0.1;
+/// A sharp edge interpolated into the row above lies at most this many
+/// rows above the first changed row's top.
+const SHARP_EDGE_MAX_ABOVE_ROWS: f32 = 1.5;
+
+// The foam block below the top.
+
+/// The foam's first row is looked for among this many rows from the top
+/// (the first rows may be the ramp at the foam's edge).
+const FOAM_START_ROWS: usize = 5;
+/// Thin lines in the reference (the rim's highlight) break the foam's
+/// rows for a row or two: gaps up to this are bridged.
+const FOAM_GAP_ROWS: usize = 3;
+/// The foam's own grey level is the median of up to this many foam rows ...
+const FOAM_GREY_ROWS: usize = 8;
+/// ... among this many from its first.
+const FOAM_GREY_SPAN_ROWS: usize = 12;
 /// A row of a block of foam has at least this fraction of the grey level
 /// of the block's first rows.
 const FOAM_SAME_GREY: f32 = 0.8;
+
+// What the rows show.
+
+/// A block of foam has at least this many rows (one row is the edge's).
+const FOAM_MIN_ROWS: usize = 2;
+/// Foam seen from above covers its surface's whole ellipse: a block
+/// shorter than this many half minor axes (the full ellipse is 2) is thin,
+/// half-transparent foam on the surface.
+const THICK_FOAM_MIN_HALF_MINORS: f32 = 1.6;
+/// A dark drink is told by the brightness ratio this many rows under the
+/// contents' top, past the edge's own rows ...
+const DARK_PROBE_ROWS: usize = 3;
+/// ... below this: it darkens what is behind it (cola), where a clear or
+/// tinted one passes most of its light.
+const DARK_MAX_RATIO: f32 = 0.6;
+/// A dark drink's step (its front edge) rises over at most this many rows;
+/// its back edge ramps over more.
+const STEP_MAX_RAMP_ROWS: usize = 2;
+
+// The liquid's front edge under foam.
+
+/// Rows below the foam's end where the liquid's own brightness is read:
+/// past the rows where the foam thins out.
+const LIQUID_ROWS: Range<usize> = 4..16;
+/// Fewer liquid rows than this (foam ends near the base): no edge to follow.
+const LIQUID_MIN_ROWS: usize = 4;
+/// The foam's brightness is the median of its last this many rows.
+const FOAM_LAST_ROWS: usize = 16;
+/// A step from foam to liquid smaller than this in brightness ratio has no
+/// shape to follow (a clear drink's bright surface seen as foam).
+const LIQUID_MIN_STEP_RATIO: f32 = 0.5;
+/// The edge is where the picture has gone this share of the way from the
+/// foam's brightness to the liquid's.
+const LIQUID_REACHED_SHARE: f32 = 0.9;
+/// The search for it starts this many rows above the foam's end (the
+/// block's last rows may be thinning foam already).
+const LIQUID_SEARCH_ABOVE_ROWS: usize = 2;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -51,72 +253,436 @@ pub struct Levels {
     pub gain: f32,
 }
 
-/// Per-row statistics, reused from frame to frame.
+/// Buffers reused from frame to frame.
 #[derive(Debug, Default)]
 pub struct Scratch {
+    /// Background brightness ratios, for the exposure gain.
     gain: Vec<f32>,
-    band: Vec<f32>,
-    band_ratio: Vec<f32>,
-    band_chroma: Vec<f32>,
+    band: BandBuffers,
+    rows: Rows,
+}
+
+/// Per pixel of one row of the centre band.
+#[derive(Debug, Default)]
+struct BandBuffers {
+    change: Vec<f32>,
+    ratio: Vec<f32>,
+    chroma_gain: Vec<f32>,
+    /// Any other per-pixel (or per-row) values a median is taken of.
+    values: Vec<f32>,
+}
+
+/// What one row of the centre band shows against the reference.
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    /// How much it changed, summed RGB.
+    change: f32,
+    /// Its grey over the reference's (median).
+    ratio: f32,
+    /// It looks like foam.
+    foam: bool,
+    /// Its grey level (median).
+    grey: f32,
+}
+
+impl Row {
+    /// A row outside the window: nothing changed.
+    const UNCHANGED: Row = Row {
+        change: 0.0,
+        ratio: 1.0,
+        foam: false,
+        grey: 0.0,
+    };
+}
+
+/// Every row's statistics, indexed by image row.
+#[derive(Debug, Default)]
+struct Rows {
     change: Vec<f32>,
     ratio: Vec<f32>,
     foam: Vec<bool>,
     grey: Vec<f32>,
 }
 
-impl Scratch {
+impl Rows {
+    fn clear(&mut self) {
+        self.change.clear();
+        self.ratio.clear();
+        self.foam.clear();
+        self.grey.clear();
+    }
+
+    fn push(&mut self, row: Row) {
+        self.change.push(row.change);
+        self.ratio.push(row.ratio);
+        self.foam.push(row.foam);
+        self.grey.push(row.grey);
+    }
+
+    /// The brightness ratio of row `y`, 1 (no change) outside the image.
     fn ratio_at(&self, y: usize) -> f32 {
         self.ratio.get(y).copied().unwrap_or(1.0)
     }
 }
 
-/// The back edge of the topmost surface, continuous row, and a confidence.
+/// Where the levels are searched.
+#[derive(Debug, Clone)]
+struct Window {
+    /// First and last row: from just above the rim's back to just below
+    /// the base's front.
+    y_top: usize,
+    y_bottom: usize,
+    /// The contents' top is looked for above this row.
+    top_search_end: usize,
+    /// The centre band's columns, clear of the walls; the median ignores
+    /// the stream.
+    band: Range<usize>,
+}
+
+impl Window {
+    /// The window of `view` in a `frame`, or `None` when too few rows.
+    fn of(view: &ContainerView, frame: &Rgb8) -> Option<Window> {
+        let y_top = (view.rim_row_px - view.rim_half_minor_px - ABOVE_RIM_PX).max(1.0) as usize;
+        let y_bottom = ((view.bottom_row_px + view.bottom_half_minor_px + BELOW_BASE_PX) as usize)
+            .min(frame.height - 1);
+        if y_bottom <= y_top + MIN_WINDOW_ROWS {
+            return None;
+        }
+        let xc = view.centre_px();
+        let a = view.half_width_px();
+        let x0 = (xc - BAND_HALF_WIDTH_SHARE * a).max(0.0) as usize;
+        let x1 = ((xc + BAND_HALF_WIDTH_SHARE * a) as usize).min(frame.width - 1);
+        let top_search_end = ((view.bottom_row_px + view.bottom_half_minor_px
+            - TOP_SEARCH_ABOVE_BASE_PX) as usize)
+            .clamp(y_top, y_bottom);
+        Some(Window {
+            y_top,
+            y_bottom,
+            top_search_end,
+            band: x0..x1,
+        })
+    }
+
+    fn contains(&self, y: usize) -> bool {
+        (self.y_top..=self.y_bottom).contains(&y)
+    }
+}
+
+/// The near half of the rim's highlight: its rows show the highlight, in
+/// front of whatever is behind.
+#[derive(Debug, Clone, Copy)]
+struct RimHighlight {
+    front_px: f32,
+}
+
+impl RimHighlight {
+    fn of(view: &ContainerView) -> RimHighlight {
+        RimHighlight {
+            front_px: view.rim_row_px + view.rim_half_minor_px,
+        }
+    }
+
+    /// Row `y` (centre at `y + 0.5`) shows the highlight.
+    fn covers(self, y: usize) -> bool {
+        (y as f32 + 0.5 - self.front_px).abs() <= RIM_HIGHLIGHT_HALF_ROWS
+    }
+}
+
+/// The back edge of the topmost surface.
+#[derive(Debug, Clone, Copy)]
+struct BackEdge {
+    /// Continuous row, px.
+    row_px: f32,
+    /// The contrast there, 0..1 ([`confidence::edge_contrast`]).
+    contrast: f32,
+    /// Rows from the first faint change to half way up the plateau.
+    ramp_rows: usize,
+}
+
+/// What was found from the contents' top down.
+#[derive(Debug, Clone, Copy)]
+struct Found {
+    /// The contents' first row.
+    top: usize,
+    edge: BackEdge,
+    foam: FoamBlock,
+    /// The back edge's height, fraction of the container's (`>= 0`).
+    top_fraction: f32,
+}
+
+/// Rows `start..end` of a block of foam (empty when there is none).
+#[derive(Debug, Clone, Copy)]
+struct FoamBlock {
+    start: usize,
+    end: usize,
+}
+
+impl FoamBlock {
+    fn rows(self) -> usize {
+        self.end - self.start
+    }
+}
+
+/// What the rows below the contents' top show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Seen {
+    /// A liquid without foam: its back edge is the level.
+    Liquid,
+    /// Thin, half-transparent foam on the surface: its back edge is both
+    /// levels.
+    ThinFoam,
+    /// A block of foam over liquid: the foam's back edge is its top, the
+    /// liquid's front edge under it the liquid level.
+    FoamOverLiquid,
+    /// Foam down to the base: the liquid is hidden.
+    FoamToBase,
+    /// A dark drink's step, below a thin foam that looks like the
+    /// background behind it: the step is the liquid's front edge.
+    DarkFrontEdge,
+}
+
+/// Measures the levels in `frame` against the empty `reference`.
+pub fn measure_levels(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    view: &ContainerView,
+    camera: &Intrinsics,
+    scratch: &mut Scratch,
+) -> Levels {
+    // Compare with the reference as the frame's exposure would show it.
+    let gain = exposure_ratio(reference, frame, view, scratch);
+    let Some(window) = Window::of(view, frame) else {
+        return Levels::default();
+    };
+    measure_rows(reference, frame, gain, &window, scratch);
+    let threshold = changed_row_threshold(reference, frame, gain, view, &window, &mut scratch.band);
+    let rim = RimHighlight::of(view);
+    let Some(top) = contents_top(&scratch.rows.change, threshold, &window, rim) else {
+        return Levels {
+            confidence: confidence::NOTHING_CHANGED,
+            gain,
+            ..Levels::default()
+        };
+    };
+    let edge = back_edge(&scratch.rows.change, top, window.y_top, window.y_bottom);
+    let found = Found {
+        top,
+        edge,
+        foam: foam_block(&scratch.rows, top, window.y_bottom, rim),
+        top_fraction: view.fraction_of_edge(edge.row_px, true, camera).max(0.0),
+    };
+    let seen = what_is_seen(view, &scratch.rows, &found, &window);
+    levels_of(seen, view, camera, &scratch.rows, &found, &window, gain)
+}
+
+/// Every row's statistics into `scratch.rows`: measured inside the window,
+/// unchanged outside.
+fn measure_rows(reference: &Rgb8, frame: &Rgb8, gain: f32, window: &Window, scratch: &mut Scratch) {
+    scratch.rows.clear();
+    for y in 0..frame.height {
+        let row = if window.contains(y) {
+            measure_row(
+                reference,
+                frame,
+                gain,
+                window.band.clone(),
+                y,
+                &mut scratch.band,
+            )
+        } else {
+            Row::UNCHANGED
+        };
+        scratch.rows.push(row);
+    }
+}
+
+/// The reference's colour at (x, y) as a frame taken at `gain` would show
+/// it.
+fn as_exposed(reference: &Rgb8, gain: f32, x: usize, y: usize) -> [f32; 3] {
+    reference.rgb(x, y).map(|c| (c * gain).min(SATURATED_GREY))
+}
+
+/// One row of the centre band against the reference.
+fn measure_row(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    gain: f32,
+    band: Range<usize>,
+    y: usize,
+    buffers: &mut BandBuffers,
+) -> Row {
+    buffers.change.clear();
+    buffers.ratio.clear();
+    buffers.chroma_gain.clear();
+    for x in band.clone() {
+        let f = frame.rgb(x, y);
+        let r = as_exposed(reference, gain, x, y);
+        buffers.change.push(colour_change(f, r));
+        let fg = (f[0] + f[1] + f[2]) / 3.0;
+        let rg = (r[0] + r[1] + r[2]) / 3.0;
+        buffers.ratio.push(fg / rg.max(1.0));
+        buffers.chroma_gain.push(chroma(f) - chroma(r));
+    }
+    let strong = percentile(&mut buffers.change, STRONG_CHANGE_PERCENTILE);
+    let change = if strong > STRONG_CHANGE_SUM {
+        strong
+    } else {
+        percentile(&mut buffers.change, CHANGE_PERCENTILE)
+    };
+    // Medians: the stream in front of the foam must not outvote it.
+    let ratio = median(&mut buffers.ratio);
+    let chroma_gain = median(&mut buffers.chroma_gain);
+    let frame_chroma = median_over(
+        &mut buffers.values,
+        band.clone().map(|x| chroma(frame.rgb(x, y))),
+    );
+    let grey = median_over(&mut buffers.values, band.map(|x| frame.grey(x, y)));
+    // Foam is opaque and bright: brighter than what was behind it, or as
+    // bright but with its own (cream) colour. Liquid darkens or tints.
+    let foam = change > FOAM_MIN_CHANGE_SUM
+        && frame_chroma < FOAM_CHROMA_MAX
+        && (ratio > FOAM_BRIGHTER_RATIO
+            || (ratio > FOAM_AS_BRIGHT_RATIO && chroma_gain > FOAM_OWN_CHROMA));
+    Row {
+        change,
+        ratio,
+        foam,
+        grey,
+    }
+}
+
+/// The change above which a row changed, from the noise floor in rows
+/// above the rim, where nothing is poured.
+fn changed_row_threshold(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    gain: f32,
+    view: &ContainerView,
+    window: &Window,
+    buffers: &mut BandBuffers,
+) -> f32 {
+    let above_rim =
+        (view.rim_row_px - view.rim_half_minor_px - NOISE_GAP_ABOVE_RIM_PX).max(0.0) as usize;
+    let floor_rows = above_rim.saturating_sub(NOISE_ROWS)..above_rim;
+    buffers.values.clear();
+    for y in floor_rows {
+        buffers.change.clear();
+        for x in window.band.clone() {
+            let f = frame.rgb(x, y);
+            let r = as_exposed(reference, gain, x, y);
+            buffers.change.push(colour_change(f, r));
+        }
+        buffers
+            .values
+            .push(percentile(&mut buffers.change, CHANGE_PERCENTILE));
+    }
+    let noise_floor = if buffers.values.is_empty() {
+        0.0
+    } else {
+        median(&mut buffers.values)
+    };
+    CHANGED_ROW_MIN_SUM.max(noise_floor + NOISE_MARGIN_SUM)
+}
+
+/// The first row of the contents, or `None` when nothing changed.
+///
+/// Nothing above the contents changes (the stream is too narrow to move
+/// the band's percentile): the top of the contents is the topmost block of
+/// changed rows. Below it, a clear drink may leave stretches that look like
+/// the reference (a plain background seen through the liquid lens looks
+/// much the same), so the block is not searched from the bottom up. Rows
+/// on the rim's highlight are skipped, neither starting nor breaking a
+/// block.
+fn contents_top(
+    change: &[f32],
+    threshold: f32,
+    window: &Window,
+    rim: RimHighlight,
+) -> Option<usize> {
+    let changed = |y: usize| change[y] > threshold;
+    (window.y_top..window.top_search_end.saturating_sub(1)).find(|&y| {
+        let block = || {
+            (y..=window.y_bottom)
+                .filter(|&r| !rim.covers(r))
+                .take(BLOCK_ROWS)
+        };
+        changed(y)
+            && !rim.covers(y)
+            && block().nth(BLOCK_LEADING_ROWS - 1).is_some_and(changed)
+            && block().filter(|&r| changed(r)).count() >= BLOCK_CHANGED_ROWS
+    })
+}
+
+/// The back edge of the topmost surface, whose first changed row is `top`.
 ///
 /// Just below the back of a surface, rays cross only a sliver of liquid, so
 /// the change ramps up from nothing as the path through the liquid grows
 /// (slowly for a clear drink, fast for a dark one). The edge is where that
-/// ramp, extended upward as a straight line, meets the noise floor.
-fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32, f32, usize) {
-    // The ramp's tail above the changed region, and the noise floor above it.
-    const TAIL_ABOVE_FLOOR: f32 = 4.0;
-    let floor_rows = y_top..top.saturating_sub(3).max(y_top);
-    let mut floor = if floor_rows.len() >= 3 {
-        median_of(&change[floor_rows])
-    } else {
-        5.0
-    };
-    let mut start = top;
-    while start > y_top && change[start - 1] > floor + TAIL_ABOVE_FLOOR {
-        start -= 1;
-    }
-    if start < top.saturating_sub(1) {
-        let rows = y_top..start.saturating_sub(2).max(y_top);
-        if rows.len() >= 3 {
-            floor = median_of(&change[rows]);
-        }
-    }
-    let plateau_rows = top..(top + 12).min(y_bottom);
+/// ramp, extended upward as a straight line, meets the noise floor; a
+/// sharp edge (a dark drink, foam) is placed within its first row.
+fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> BackEdge {
+    let (start, floor) = ramp_tail(change, top, y_top);
+    let plateau_rows = top..(top + PLATEAU_ROWS).min(y_bottom);
     let plateau = if plateau_rows.is_empty() {
         change[top]
     } else {
         median_of(&change[plateau_rows])
     };
-    let confidence = ((plateau - floor) / (2.0 * CHANGED_SUM)).clamp(0.0, 1.0);
-    // Rows from the first faint change to half way up the plateau.
-    let half_way = floor + 0.5 * (plateau - floor);
+    let contrast = confidence::edge_contrast(plateau, floor);
+    let half_way = floor + RAMP_END_SHARE * (plateau - floor);
     let ramp_rows = (start..=y_bottom)
         .take_while(|&y| change[y] < half_way)
         .count();
-    // The straight part of the ramp, well above the noise and below the
-    // plateau's bend, extended to no change at all (the noise floor hides
-    // the first faint rows of a clear drink).
-    let low = floor + 2.0 * TAIL_ABOVE_FLOOR;
-    let high = floor + 0.6 * (plateau - floor);
+    let row_px = ramp_fit_edge(change, start, y_bottom, floor, plateau)
+        .unwrap_or_else(|| sharp_edge(change, start, y_top, floor, plateau));
+    BackEdge {
+        row_px,
+        contrast,
+        ramp_rows,
+    }
+}
+
+/// The first row of the ramp's tail above the changed rows, and the noise
+/// floor above it.
+fn ramp_tail(change: &[f32], top: usize, y_top: usize) -> (usize, f32) {
+    let floor_rows = y_top..top.saturating_sub(FLOOR_GAP_ROWS).max(y_top);
+    let mut floor = if floor_rows.len() >= FLOOR_MIN_ROWS {
+        median_of(&change[floor_rows])
+    } else {
+        DEFAULT_FLOOR_SUM
+    };
+    let mut start = top;
+    while start > y_top && change[start - 1] > floor + TAIL_ABOVE_FLOOR_SUM {
+        start -= 1;
+    }
+    // A tail followed up: the floor from above where it now starts.
+    if start < top.saturating_sub(1) {
+        let rows = y_top..start.saturating_sub(FLOOR_GAP_ABOVE_TAIL_ROWS).max(y_top);
+        if rows.len() >= FLOOR_MIN_ROWS {
+            floor = median_of(&change[rows]);
+        }
+    }
+    (start, floor)
+}
+
+/// The edge where the ramp's straight part, well above the noise and below
+/// the plateau's bend, extended upward, reaches no change at all (the noise
+/// floor hides the first faint rows of a clear drink); `None` when the rows
+/// from `start` down make no climbing ramp.
+fn ramp_fit_edge(
+    change: &[f32],
+    start: usize,
+    y_bottom: usize,
+    floor: f32,
+    plateau: f32,
+) -> Option<f32> {
+    let low = floor + FIT_LOW_ABOVE_FLOOR_SUM;
+    let high = floor + FIT_HIGH_SHARE * (plateau - floor);
     // Rows relative to `start`, so that f32 sums keep their precision.
     let (mut n, mut sy, mut sd, mut syy, mut syd) = (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
     let (mut first_fit, mut last_fit) = (f32::MAX, 0.0f32);
     let mut y = start;
-    while y <= y_bottom && n < 24.0 && change[y] <= high {
+    while y <= y_bottom && n < RAMP_MAX_ROWS && change[y] <= high {
         if change[y] >= low {
             let (yf, d) = ((y - start) as f32 + 0.5, change[y]);
             n += 1.0;
@@ -130,42 +696,154 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
         y += 1;
     }
     let denom = n * syy - sy * sy;
-    if n >= 4.0 && denom.abs() > 1e-3 {
-        let slope = (n * syd - sy * sd) / denom;
-        // A ramp climbs; a flat stretch after a step (a dark drink's
-        // surface sheen, then its slow darkening) says nothing about
-        // where the edge is.
-        let climbs = slope * (last_fit - first_fit + 1.0) >= 0.5 * (high - low);
-        let intercept = (sd - slope * sy) / n;
-        // Above the first changed row the ramp hides under the noise; a
-        // line that would stand clear of it there fits a step and a slower
-        // rise after it (the stream's edge over the surface), not a ramp.
-        let hidden_above = intercept - 0.5 * slope <= floor + 2.0 * TAIL_ABOVE_FLOOR;
-        if slope > 0.0 && climbs && hidden_above {
-            let edge = start as f32 - intercept / slope;
-            return (
-                edge.clamp(start as f32 - 24.0, start as f32 + 1.0),
-                confidence,
-                ramp_rows,
-            );
-        }
+    if !(n >= FIT_MIN_ROWS && denom.abs() > FIT_MIN_SPREAD) {
+        return None;
     }
-    // A sharp edge (dark drink, foam): the first changed row's top, moved
-    // by how far it changed. When the row above changed part way (the edge
-    // crosses it), the change is taken as linear between the two rows'
-    // centres and the edge is where it reaches nothing.
+    let slope = (n * syd - sy * sd) / denom;
+    // A ramp climbs; a flat stretch after a step (a dark drink's surface
+    // sheen, then its slow darkening) says nothing about where the edge is.
+    let climbs = slope * (last_fit - first_fit + 1.0) >= RAMP_MIN_CLIMB_SHARE * (high - low);
+    let intercept = (sd - slope * sy) / n;
+    // Above the first changed row (at -0.5, the centre of the row above)
+    // the ramp hides under the noise; a line that would stand clear of it
+    // there fits a step and a slower rise after it (the stream's edge over
+    // the surface), not a ramp.
+    let hidden_above = intercept - 0.5 * slope <= floor + FIT_LOW_ABOVE_FLOOR_SUM;
+    if !(slope > 0.0 && climbs && hidden_above) {
+        return None;
+    }
+    let edge = start as f32 - intercept / slope;
+    Some(edge.clamp(start as f32 - RAMP_MAX_ROWS, start as f32 + 1.0))
+}
+
+/// A sharp edge (dark drink, foam): the first changed row's top, moved by
+/// how far it changed. When the row above changed part way (the edge
+/// crosses it), the change is taken as linear between the two rows'
+/// centres and the edge is where it reaches nothing.
+fn sharp_edge(change: &[f32], start: usize, y_top: usize, floor: f32, plateau: f32) -> f32 {
     let share = |y: usize| ((change[y] - floor) / (plateau - floor).max(1.0)).clamp(0.0, 1.0);
     let f = share(start);
     let above = if start > y_top { share(start - 1) } else { 0.0 };
-    if above > 0.05 && f > above + 0.1 {
+    if above > PARTIAL_ROW_MIN_SHARE && f > above + PARTIAL_STEP_MIN_SHARE {
         let edge = start as f32 - 0.5 - above / (f - above);
-        return (
-            edge.clamp(start as f32 - 1.5, start as f32 + 1.0),
-            confidence,
-            ramp_rows,
-        );
+        return edge.clamp(start as f32 - SHARP_EDGE_MAX_ABOVE_ROWS, start as f32 + 1.0);
     }
-    (start as f32 + 1.0 - f, confidence, ramp_rows)
+    start as f32 + 1.0 - f
+}
+
+/// The block of foam rows from the contents' top down.
+fn foam_block(rows: &Rows, top: usize, y_bottom: usize, rim: RimHighlight) -> FoamBlock {
+    // Rows on the rim's highlight (foam near the rim) are not counted among
+    // the first rows.
+    let start = (top..y_bottom)
+        .filter(|&y| !rim.covers(y))
+        .take(FOAM_START_ROWS)
+        .find(|&y| rows.foam[y])
+        .unwrap_or(top);
+    // Foam is opaque and of one colour: whatever is behind it, its rows are
+    // about as bright as one another. A row far darker than the foam's
+    // first rows is a tinted drink below it, seen against a plain
+    // background (which can look as foam by its colour alone).
+    let foam_grey = {
+        let mut greys = [0.0f32; FOAM_GREY_ROWS];
+        let mut n = 0;
+        for y in (start..(start + FOAM_GREY_SPAN_ROWS).min(y_bottom))
+            .filter(|&y| rows.foam[y])
+            .take(FOAM_GREY_ROWS)
+        {
+            greys[n] = rows.grey[y];
+            n += 1;
+        }
+        median(&mut greys[..n])
+    };
+    let same_foam = |y: usize| rows.foam[y] && rows.grey[y] >= FOAM_SAME_GREY * foam_grey;
+    let mut end = start;
+    let mut y = start;
+    while y <= y_bottom && y <= end + FOAM_GAP_ROWS {
+        if same_foam(y) {
+            end = y + 1;
+        }
+        y += 1;
+    }
+    FoamBlock { start, end }
+}
+
+/// Which of the cases of [`Seen`] the rows show.
+fn what_is_seen(view: &ContainerView, rows: &Rows, found: &Found, window: &Window) -> Seen {
+    let Found {
+        top,
+        edge,
+        foam,
+        top_fraction,
+    } = *found;
+    let foam_rows = foam.rows();
+    // The surface's ellipse at the back edge's height.
+    let half_minor = view.bottom_half_minor_px
+        + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
+    let thin_foam = (foam_rows as f32) < THICK_FOAM_MIN_HALF_MINORS * half_minor;
+    // A dark drink's back edge ramps up over several rows (the path through
+    // the liquid grows from nothing); a step is its front edge.
+    let dark = rows.ratio_at(top + DARK_PROBE_ROWS) < DARK_MAX_RATIO;
+    if foam_rows < FOAM_MIN_ROWS && dark && edge.ramp_rows <= STEP_MAX_RAMP_ROWS {
+        Seen::DarkFrontEdge
+    } else if foam_rows < FOAM_MIN_ROWS {
+        Seen::Liquid
+    } else if thin_foam {
+        Seen::ThinFoam
+    } else if foam.end < window.y_bottom {
+        Seen::FoamOverLiquid
+    } else {
+        Seen::FoamToBase
+    }
+}
+
+/// The levels of what is seen, and how sure of them (`confidence.rs`).
+fn levels_of(
+    seen: Seen,
+    view: &ContainerView,
+    camera: &Intrinsics,
+    rows: &Rows,
+    found: &Found,
+    window: &Window,
+    gain: f32,
+) -> Levels {
+    let Found {
+        edge,
+        foam,
+        top_fraction,
+        ..
+    } = *found;
+    let (liquid, foam_top, confidence) = match seen {
+        Seen::Liquid | Seen::ThinFoam => (top_fraction, top_fraction, edge.contrast),
+        Seen::FoamOverLiquid => {
+            let front = liquid_front_edge(&rows.ratio, foam.start, foam.end, window.y_bottom);
+            let liquid = view
+                .fraction_of_edge(front, false, camera)
+                .clamp(0.0, top_fraction);
+            (liquid, top_fraction, edge.contrast)
+        }
+        Seen::FoamToBase => (
+            0.0,
+            top_fraction,
+            edge.contrast * confidence::LIQUID_HIDDEN_SHARE,
+        ),
+        Seen::DarkFrontEdge => {
+            let liquid = view.fraction_of_edge(edge.row_px, false, camera).max(0.0);
+            (
+                liquid,
+                liquid,
+                edge.contrast * confidence::DARK_FRONT_EDGE_SHARE,
+            )
+        }
+    };
+    Levels {
+        liquid,
+        foam_top,
+        foam_seen: seen != Seen::Liquid,
+        confidence,
+        top_edge_px: edge.row_px,
+        gain,
+    }
 }
 
 /// The front edge of the liquid under a block of foam rows, continuous
@@ -176,32 +854,22 @@ fn back_edge(change: &[f32], top: usize, y_top: usize, y_bottom: usize) -> (f32,
 /// nearly reached the liquid's own brightness, not where the foam starts
 /// to fade.
 fn liquid_front_edge(ratio: &[f32], foam_start: usize, foam_end: usize, y_bottom: usize) -> f32 {
-    const LIQUID_ROWS: std::ops::Range<usize> = 4..16;
-    const REACHED: f32 = 0.9;
-    let middle = |rows: std::ops::Range<usize>| {
-        let mut values = [0.0f32; 16];
-        let n = rows.len().min(16);
-        for (v, &c) in values.iter_mut().zip(&ratio[rows]) {
-            *v = c;
-        }
-        median(&mut values[..n])
-    };
     let below =
         (foam_end + LIQUID_ROWS.start).min(y_bottom)..(foam_end + LIQUID_ROWS.end).min(y_bottom);
-    if below.len() < 4 {
+    if below.len() < LIQUID_MIN_ROWS {
         return foam_end as f32;
     }
     let search_end = below.end;
-    let foam = middle(foam_start.max(foam_end.saturating_sub(16))..foam_end);
-    let liquid = middle(below);
-    // Only a clear step from foam to liquid has a shape to follow (a clear
-    // drink's bright surface seen as foam does not).
-    if (liquid - foam).abs() < 0.5 {
+    let foam = median_of(&ratio[foam_start.max(foam_end.saturating_sub(FOAM_LAST_ROWS))..foam_end]);
+    let liquid = median_of(&ratio[below]);
+    if (liquid - foam).abs() < LIQUID_MIN_STEP_RATIO {
         return foam_end as f32;
     }
-    let level = foam + REACHED * (liquid - foam);
+    let level = foam + LIQUID_REACHED_SHARE * (liquid - foam);
     let reached = |y: usize| (ratio[y] - level) * (liquid - foam).signum() >= 0.0;
-    let from = foam_end.saturating_sub(2).max(foam_start + 1);
+    let from = foam_end
+        .saturating_sub(LIQUID_SEARCH_ABOVE_ROWS)
+        .max(foam_start + 1);
     let Some(y) = (from..search_end).find(|&y| reached(y)) else {
         return foam_end as f32;
     };
@@ -224,13 +892,23 @@ fn percentile(values: &mut [f32], q: f32) -> f32 {
     values[k]
 }
 
+/// Most values [`median_of`] takes (a few hundred at most are passed).
+const MEDIAN_MAX_VALUES: usize = 512;
+
 /// Median of a few hundred values at most, sorted in a copy on the stack
 /// (no allocation per frame).
 fn median_of(values: &[f32]) -> f32 {
-    let mut copy = [0.0f32; 512];
+    let mut copy = [0.0f32; MEDIAN_MAX_VALUES];
     let n = values.len().min(copy.len());
     copy[..n].copy_from_slice(&values[..n]);
     median(&mut copy[..n])
+}
+
+/// Median of `from`, gathered in `buffer`.
+fn median_over(buffer: &mut Vec<f32>, from: impl Iterator<Item = f32>) -> f32 {
+    buffer.clear();
+    buffer.extend(from);
+    median(buffer)
 }
 
 fn median(values: &mut [f32]) -> f32 {
@@ -273,258 +951,23 @@ pub fn exposure_ratio(
     let left = view.left_px as usize;
     let right = view.right_px as usize;
     let columns = [
-        left.saturating_sub(24)..left.saturating_sub(6),
-        (right + 6).min(frame.width)..(right + 24).min(frame.width),
+        left.saturating_sub(BACKGROUND_FAR_PX)..left.saturating_sub(BACKGROUND_NEAR_PX),
+        (right + BACKGROUND_NEAR_PX).min(frame.width)..(right + BACKGROUND_FAR_PX).min(frame.width),
     ];
     scratch.gain.clear();
-    for y in (y0..y1).step_by(2) {
+    for y in (y0..y1).step_by(BACKGROUND_STEP_PX) {
         for xs in &columns {
-            for x in xs.clone().step_by(2) {
+            for x in xs.clone().step_by(BACKGROUND_STEP_PX) {
                 let r = reference.grey(x, y);
-                if (16.0..240.0).contains(&r) {
+                if EXPOSURE_GREY.contains(&r) {
                     scratch.gain.push(frame.grey(x, y) / r);
                 }
             }
         }
     }
-    if scratch.gain.len() < 32 {
+    if scratch.gain.len() < EXPOSURE_MIN_PIXELS {
         return 1.0;
     }
     let gain = median(&mut scratch.gain);
-    gain.clamp(0.5, 2.0)
-}
-
-/// Measures the levels in `frame` against the empty `reference`.
-pub fn measure_levels(
-    reference: &Rgb8,
-    frame: &Rgb8,
-    view: &ContainerView,
-    camera: &Intrinsics,
-    scratch: &mut Scratch,
-) -> Levels {
-    let h = frame.height;
-    // Compare with the reference as the frame's exposure would show it.
-    let gain = exposure_ratio(reference, frame, view, scratch);
-    let seen = |x: usize, y: usize| reference.rgb(x, y).map(|c| (c * gain).min(255.0));
-    let y_top = (view.rim_row_px - view.rim_half_minor_px - 3.0).max(1.0) as usize;
-    let y_bottom = ((view.bottom_row_px + view.bottom_half_minor_px + 2.0) as usize).min(h - 1);
-    if y_bottom <= y_top + 4 {
-        return Levels::default();
-    }
-    // The centre band, clear of the walls; the median ignores the stream.
-    let xc = view.centre_px();
-    let a = view.half_width_px();
-    let x0 = (xc - 0.45 * a).max(0.0) as usize;
-    let x1 = ((xc + 0.45 * a) as usize).min(frame.width - 1);
-    scratch.change.clear();
-    scratch.ratio.clear();
-    scratch.foam.clear();
-    scratch.grey.clear();
-    for y in 0..h {
-        if y < y_top || y > y_bottom {
-            scratch.change.push(0.0);
-            scratch.ratio.push(1.0);
-            scratch.foam.push(false);
-            scratch.grey.push(0.0);
-            continue;
-        }
-        scratch.band.clear();
-        scratch.band_ratio.clear();
-        scratch.band_chroma.clear();
-        for x in x0..x1 {
-            let f = frame.rgb(x, y);
-            let r = seen(x, y);
-            scratch.band.push(colour_change(f, r));
-            let fg = (f[0] + f[1] + f[2]) / 3.0;
-            let rg = (r[0] + r[1] + r[2]) / 3.0;
-            scratch.band_ratio.push(fg / rg.max(1.0));
-            scratch.band_chroma.push(chroma(f) - chroma(r));
-        }
-        // The 70th percentile: a clear drink shows as a refracted (shifted)
-        // background that differs at most, not all, pixels of a row, while
-        // the stream covers too few of them to matter.
-        let strong = percentile(&mut scratch.band, 0.5);
-        let change = if strong > 4.0 * CHANGED_SUM {
-            strong
-        } else {
-            percentile(&mut scratch.band, 0.7)
-        };
-        // Medians: the stream in front of the foam must not outvote it.
-        let ratio = median(&mut scratch.band_ratio);
-        let chroma_gain = median(&mut scratch.band_chroma);
-        scratch.band_ratio.clear();
-        scratch
-            .band_ratio
-            .extend((x0..x1).map(|x| chroma(frame.rgb(x, y))));
-        let frame_chroma = median(&mut scratch.band_ratio);
-        scratch.band_ratio.clear();
-        scratch
-            .band_ratio
-            .extend((x0..x1).map(|x| frame.grey(x, y)));
-        let grey = median(&mut scratch.band_ratio);
-        // Foam is opaque and bright: brighter than what was behind it, or
-        // as bright but with its own (cream) colour. Liquid darkens or tints.
-        // A clear drink brightens a dark table by its tint (about 1.1), so
-        // only a larger gain counts as foam.
-        let foam = change > 2.0 * CHANGED_SUM
-            && frame_chroma < FOAM_CHROMA_MAX
-            && (ratio > 1.2 || (ratio > 0.9 && chroma_gain > 0.1));
-        scratch.change.push(change);
-        scratch.ratio.push(ratio);
-        scratch.foam.push(foam);
-        scratch.grey.push(grey);
-    }
-    // The threshold for a changed row, from the noise floor in rows above
-    // the rim, where nothing is poured.
-    let above_rim = (view.rim_row_px - view.rim_half_minor_px - 4.0).max(0.0) as usize;
-    let floor_rows = above_rim.saturating_sub(20)..above_rim;
-    scratch.band.clear();
-    for y in floor_rows {
-        scratch.band_ratio.clear();
-        for x in x0..x1 {
-            let f = frame.rgb(x, y);
-            let r = seen(x, y);
-            scratch.band_ratio.push(colour_change(f, r));
-        }
-        scratch.band.push(percentile(&mut scratch.band_ratio, 0.7));
-    }
-    let noise_floor = if scratch.band.is_empty() {
-        0.0
-    } else {
-        median(&mut scratch.band)
-    };
-    let threshold = CHANGED_MIN.max(noise_floor + NOISE_MARGIN);
-    let changed = |y: usize| scratch.change[y] > threshold;
-    let start =
-        ((view.bottom_row_px + view.bottom_half_minor_px - 2.0) as usize).clamp(y_top, y_bottom);
-    // Nothing above the contents changes (the stream is too narrow to move
-    // the band's percentile): the top of the contents is the topmost block
-    // of changed rows. Below it, a clear drink may leave stretches that look
-    // like the reference (a plain background seen through the liquid lens
-    // looks much the same), so the block is not searched from the bottom up.
-    // Rows on the near half of the rim's highlight show the highlight, in
-    // front of whatever is behind: they are skipped, neither starting nor
-    // breaking a block. A block starts with two changed rows.
-    const BLOCK_ROWS: usize = 6;
-    const BLOCK_CHANGED: usize = 4;
-    let rim_front = view.rim_row_px + view.rim_half_minor_px;
-    let on_rim = |y: usize| (y as f32 + 0.5 - rim_front).abs() <= 1.5;
-    let top = (y_top..start.saturating_sub(1)).find(|&y| {
-        let block = || (y..=y_bottom).filter(|&r| !on_rim(r)).take(BLOCK_ROWS);
-        changed(y)
-            && !on_rim(y)
-            && block().nth(1).is_some_and(changed)
-            && block().filter(|&r| changed(r)).count() >= BLOCK_CHANGED
-    });
-    let Some(top) = top else {
-        return Levels {
-            confidence: 0.8,
-            gain,
-            ..Levels::default()
-        };
-    };
-    let (top_edge, confidence, ramp_rows) = back_edge(&scratch.change, top, y_top, y_bottom);
-    // Foam: a block of foam rows from the top down.
-    // The first rows may be the ramp at the foam's edge; rows on the
-    // rim's highlight (foam near the rim) are not counted among them.
-    let foam_start = (top..y_bottom)
-        .filter(|&y| !on_rim(y))
-        .take(5)
-        .find(|&y| scratch.foam[y])
-        .unwrap_or(top);
-    // Thin lines in the reference (the rim's highlight) break the foam's
-    // rows for a row or two: bridge short gaps.
-    const FOAM_GAP_ROWS: usize = 3;
-    // Foam is opaque and of one colour: whatever is behind it, its rows are
-    // about as bright as one another. A row far darker than the foam's
-    // first rows is a tinted drink below it, seen against a plain
-    // background (which can look as foam by its colour alone).
-    let foam_grey = {
-        let mut rows = [0.0f32; 8];
-        let mut n = 0;
-        for y in (foam_start..(foam_start + 12).min(y_bottom))
-            .filter(|&y| scratch.foam[y])
-            .take(8)
-        {
-            rows[n] = scratch.grey[y];
-            n += 1;
-        }
-        median(&mut rows[..n])
-    };
-    let same_foam = |y: usize| scratch.foam[y] && scratch.grey[y] >= FOAM_SAME_GREY * foam_grey;
-    let mut foam_end = foam_start;
-    let mut y = foam_start;
-    while y <= y_bottom && y <= foam_end + FOAM_GAP_ROWS {
-        if same_foam(y) {
-            foam_end = y + 1;
-        }
-        y += 1;
-    }
-    let foam_end = foam_end.max(foam_start);
-    let foam_rows = foam_end - foam_start;
-    let top_fraction = view.fraction_of_edge(top_edge, true, camera).max(0.0);
-
-    // Seen from above, foam covers the whole surface ellipse: from the back
-    // of its top to the front of the liquid is at least the ellipse's minor
-    // axis. A shorter block is thin, half-transparent foam on the surface.
-    let half_minor = view.bottom_half_minor_px
-        + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
-    let thin_foam = (foam_rows as f32) < 1.6 * half_minor;
-    // A dark drink's back edge ramps up over several rows (the path through
-    // the liquid grows from nothing); a step is its front edge, seen below
-    // a thin foam that looks like the background behind it.
-    let dark = scratch.ratio_at(top + 3) < 0.6;
-    if foam_rows < 2 && dark && ramp_rows <= 2 {
-        let liquid = view.fraction_of_edge(top_edge, false, camera).max(0.0);
-        return Levels {
-            liquid,
-            foam_top: liquid,
-            foam_seen: true,
-            confidence: confidence * 0.7,
-            top_edge_px: top_edge,
-            gain,
-        };
-    }
-    if foam_rows >= 2 && thin_foam {
-        Levels {
-            liquid: top_fraction,
-            foam_top: top_fraction,
-            foam_seen: true,
-            confidence,
-            top_edge_px: top_edge,
-            gain,
-        }
-    } else if foam_rows >= 2 && foam_end < y_bottom {
-        let edge = liquid_front_edge(&scratch.ratio, foam_start, foam_end, y_bottom);
-        let liquid = view
-            .fraction_of_edge(edge, false, camera)
-            .clamp(0.0, top_fraction);
-        Levels {
-            liquid,
-            foam_top: top_fraction,
-            foam_seen: true,
-            confidence,
-            top_edge_px: top_edge,
-            gain,
-        }
-    } else if foam_rows >= 2 {
-        // Foam all the way down: the liquid is hidden.
-        Levels {
-            liquid: 0.0,
-            foam_top: top_fraction,
-            foam_seen: true,
-            confidence: confidence * 0.5,
-            top_edge_px: top_edge,
-            gain,
-        }
-    } else {
-        Levels {
-            liquid: top_fraction,
-            foam_top: top_fraction,
-            foam_seen: false,
-            confidence,
-            top_edge_px: top_edge,
-            gain,
-        }
-    }
+    gain.clamp(EXPOSURE_RATIO_MIN, EXPOSURE_RATIO_MAX)
 }

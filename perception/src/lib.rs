@@ -8,6 +8,7 @@
 //! Never depends on `sim` or `rt-control`: it meets them only through
 //! shared memory.
 
+mod confidence;
 pub mod container;
 pub mod estimator;
 pub mod frame;

@@ -29,6 +29,64 @@ const SILHOUETTE_DROP_GREY: f32 = 25.0;
 /// Radii at the base and rim differing by more than this ratio make a bowl.
 pub const CURVED_RATIO: f32 = 1.15;
 
+// The pitch from the rim's width.
+
+/// The pitch is searched from this far above the pitch at which the rim's
+/// back would sit on the horizon, rad: the camera sees the rim from above.
+const HORIZON_MARGIN_RAD: f32 = 0.01;
+/// Lowest pitch searched, rad (the camera 11 deg up) ...
+const PITCH_MIN_RAD: f32 = -0.2;
+/// ... and highest, rad (74 deg down, nearly from above).
+const PITCH_MAX_RAD: f32 = 1.3;
+/// Steps of the scan for the first sign change of the width's gap, rad
+/// (0.6 deg).
+const PITCH_STEP_RAD: f32 = 0.01;
+
+// The radius from the silhouette.
+
+/// Heights sampled, shares of the inner height: below this one the
+/// silhouette is the outside of the bottom's curve ...
+const SAMPLED_FROM_SHARE: f32 = 0.04;
+/// ... and above this one the glass seen edge-on is too thin to darken it.
+const SAMPLED_TO_SHARE: f32 = 0.92;
+/// The outside radius at the rim is the straight-line trend of the upper
+/// half's bins: those above this share of the height.
+const TREND_FROM_SHARE: f32 = 0.45;
+/// Fewer bins than this make no trend.
+const TREND_MIN_BINS: f32 = 3.0;
+/// Half the wall is at most this share of the rim's radius (the bowl's half
+/// wall is 1.5 mm of 71 mm, 2 %).
+const HALF_WALL_MAX_SHARE: f32 = 0.05;
+/// Fixed-point iterations for the radius where a ray grazes the wall.
+const GRAZE_ITERATIONS: usize = 6;
+/// Largest radius taken, horizontal distances: the camera stands outside
+/// the container (r < 1) and the iteration must keep `1 - r^2` away from 0.
+const GRAZE_MAX_RADIUS: f32 = 0.9;
+
+// A row's height.
+
+/// A surface's height is searched from this share of the inner height
+/// (below the bottom) ...
+const SURFACE_LOWEST_SHARE: f32 = -0.3;
+/// ... to this one (a head above the rim), beyond `LEVEL_MAX`.
+const SURFACE_HIGHEST_SHARE: f32 = 1.5;
+
+// The silhouette.
+
+/// Rows of the silhouette sampled at most, from the rim down.
+const SILHOUETTE_ROWS: usize = 256;
+/// Its first row is this far below the rim's centre row, px: just below
+/// the rim's ends, where the walls start.
+const SILHOUETTE_BELOW_RIM_PX: f32 = 2.0;
+/// The grey drop of `SILHOUETTE_DROP_GREY` is over this many pixels.
+const DROP_SPAN_PX: usize = 2;
+/// Each row's edge is looked for from this far outside the row above's,
+/// px: the silhouette moves less than that between sampled rows.
+const SILHOUETTE_TRACK_PX: f32 = 4.0;
+/// A silhouette narrower than this is no longer the container's, px: the
+/// tracking stops there.
+const SILHOUETTE_MIN_WIDTH_PX: f32 = 8.0;
+
 /// The rows and columns a profile is measured from, px.
 #[derive(Debug, Clone, Copy)]
 pub struct Outline {
@@ -82,15 +140,15 @@ impl Profile {
             camera.focal_px * r / (a * a - b * b).max(1e-9).sqrt() - half_width_px
         };
         // The rim's back lies below the horizon.
-        let lowest = -((outline.rim_back_px - camera.cy_px) / camera.focal_px).atan() + 0.01;
-        // The first 0.01 rad step over which the gap changes sign.
-        const STEP_RAD: f32 = 0.01;
-        let from = lowest.max(-0.2);
+        let lowest =
+            -((outline.rim_back_px - camera.cy_px) / camera.focal_px).atan() + HORIZON_MARGIN_RAD;
+        // The first step over which the gap changes sign.
+        let from = lowest.max(PITCH_MIN_RAD);
         let lo = (0..)
-            .map(|i| from + i as f32 * STEP_RAD)
-            .take_while(|&p| p < 1.3)
-            .find(|&p| width_gap(p).signum() != width_gap(p + STEP_RAD).signum())?;
-        let pitch = root::sign_change(width_gap, lo, lo + STEP_RAD);
+            .map(|i| from + i as f32 * PITCH_STEP_RAD)
+            .take_while(|&p| p < PITCH_MAX_RAD)
+            .find(|&p| width_gap(p).signum() != width_gap(p + PITCH_STEP_RAD).signum())?;
+        let pitch = root::sign_change(width_gap, lo, lo + PITCH_STEP_RAD);
         let (rim_r, rim_v) = circle(
             t(outline.rim_back_px, pitch),
             t(outline.rim_front_px, pitch),
@@ -130,8 +188,6 @@ impl Profile {
         rim_r: f32,
         base_r: f32,
     ) {
-        const TOP: f32 = 0.92;
-        const BOTTOM: f32 = 0.04;
         let mut sums = [(0.0f32, 0.0f32, 0u32); SAMPLES];
         let bin_of = |z: f32| ((z / self.height) * SAMPLES as f32).floor() as isize;
         for (row, half_width_px) in silhouette(frame, outline).iter().flatten() {
@@ -139,8 +195,8 @@ impl Profile {
                 continue;
             };
             let bin = bin_of(z);
-            if z > BOTTOM * self.height
-                && z < TOP * self.height
+            if z > SAMPLED_FROM_SHARE * self.height
+                && z < SAMPLED_TO_SHARE * self.height
                 && (0..SAMPLES as isize).contains(&bin)
             {
                 let s = &mut sums[bin as usize];
@@ -156,7 +212,7 @@ impl Profile {
         };
         // The upper half's straight-line trend, at the rim.
         let (mut n, mut sz, mut sr, mut szz, mut szr) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
-        for (z, r) in bins().filter(|&(z, _)| z > 0.45 * self.height) {
+        for (z, r) in bins().filter(|&(z, _)| z > TREND_FROM_SHARE * self.height) {
             let z = z / self.height;
             n += 1.0;
             sz += z;
@@ -165,13 +221,14 @@ impl Profile {
             szr += z * r;
         }
         let denom = n * szz - sz * sz;
-        let outside_at_rim = if n >= 3.0 && denom.abs() > 1e-9 {
+        let outside_at_rim = if n >= TREND_MIN_BINS && denom.abs() > 1e-9 {
             let slope = (n * szr - sz * sr) / denom;
             Some((sr - slope * sz) / n + slope)
         } else {
             None
         };
-        let half_wall = outside_at_rim.map_or(0.0, |r| (r - rim_r).clamp(0.0, 0.05 * rim_r));
+        let half_wall =
+            outside_at_rim.map_or(0.0, |r| (r - rim_r).clamp(0.0, HALF_WALL_MAX_SHARE * rim_r));
         let mut k = 0;
         self.radius[k] = (0.0, base_r - half_wall);
         k += 1;
@@ -194,12 +251,12 @@ impl Profile {
         let dip = camera.depression_rad(row, self.pitch_rad);
         let (sin, cos) = self.pitch_rad.sin_cos();
         let mut r = 0.0f32;
-        for _ in 0..6 {
+        for _ in 0..GRAZE_ITERATIONS {
             let forward = 1.0 - r * r;
             let down = forward * dip.tan();
             let depth = forward * cos + down * sin;
             let lateral = p * depth;
-            r = (lateral / (1.0 - r * r).max(0.1).sqrt()).clamp(0.0, 0.9);
+            r = (lateral / (1.0 - r * r).max(0.1).sqrt()).clamp(0.0, GRAZE_MAX_RADIUS);
         }
         let down = (1.0 - r * r) * dip.tan();
         Some((self.camera_height - down, r)).filter(|_| r > 0.0)
@@ -233,7 +290,10 @@ impl Profile {
         let sign = if back { 1.0 } else { -1.0 };
         // The ray's height at the wall falls as z rises; find where they meet.
         let gap = |z: f32| self.camera_height - z - t * (1.0 + sign * self.radius_at(z));
-        let (lo, hi) = (-0.3 * self.height, 1.5 * self.height);
+        let (lo, hi) = (
+            SURFACE_LOWEST_SHARE * self.height,
+            SURFACE_HIGHEST_SHARE * self.height,
+        );
         if gap(lo) < 0.0 {
             return lo / self.height;
         }
@@ -247,33 +307,36 @@ impl Profile {
 /// Half widths of the outer silhouette, px, on rows from the rim down to
 /// the walls' end: `(row centre, half width)`, tracked from the rim down
 /// so that lines of the room beside the container are not taken for it.
-fn silhouette(frame: &Rgb8, outline: &Outline) -> [Option<(f32, f32)>; 256] {
-    let mut out = [None; 256];
+fn silhouette(frame: &Rgb8, outline: &Outline) -> [Option<(f32, f32)>; SILHOUETTE_ROWS] {
+    let mut out = [None; SILHOUETTE_ROWS];
     let centre = 0.5 * (outline.rim_left_px + outline.rim_right_px);
     let rim_row = 0.5 * (outline.rim_back_px + outline.rim_front_px);
-    let first = (rim_row + 2.0).max(2.0) as usize;
+    let first = (rim_row + SILHOUETTE_BELOW_RIM_PX).max(2.0) as usize;
     let last = (outline.base_front_px as usize).min(frame.height - 1);
     let step = ((last.saturating_sub(first)) / out.len()).max(1);
-    let (mut left, mut right) = (outline.rim_left_px - 4.0, outline.rim_right_px + 4.0);
+    let (mut left, mut right) = (
+        outline.rim_left_px - SILHOUETTE_TRACK_PX,
+        outline.rim_right_px + SILHOUETTE_TRACK_PX,
+    );
     let mid = centre as usize;
     for (slot, y) in out.iter_mut().zip((first..last).step_by(step)) {
         let grey = |x: usize| frame.grey(x.min(frame.width - 1), y);
-        let from = (left.max(2.0)) as usize;
-        let l = (from..mid).find(|&x| grey(x) < grey(x - 2) - SILHOUETTE_DROP_GREY);
-        let to = (right as usize).min(frame.width - 3);
+        let from = (left.max(DROP_SPAN_PX as f32)) as usize;
+        let l = (from..mid).find(|&x| grey(x) < grey(x - DROP_SPAN_PX) - SILHOUETTE_DROP_GREY);
+        let to = (right as usize).min(frame.width - (DROP_SPAN_PX + 1));
         let r = (mid..=to)
             .rev()
-            .find(|&x| grey(x) < grey(x + 2) - SILHOUETTE_DROP_GREY);
+            .find(|&x| grey(x) < grey(x + DROP_SPAN_PX) - SILHOUETTE_DROP_GREY);
         let (Some(l), Some(r)) = (l, r) else {
             continue;
         };
         // The edge lies between the last background pixel and the first dark one.
         let (l, r) = (l as f32, r as f32 + 1.0);
-        if r - l < 8.0 {
+        if r - l < SILHOUETTE_MIN_WIDTH_PX {
             break;
         }
-        left = l - 4.0;
-        right = r + 4.0;
+        left = l - SILHOUETTE_TRACK_PX;
+        right = r + SILHOUETTE_TRACK_PX;
         *slot = Some((y as f32 + 0.5, 0.5 * (r - l)));
     }
     out
