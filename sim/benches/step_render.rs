@@ -9,10 +9,9 @@
 
 use std::time::Instant;
 
-use sim::cell::{container_look, scene_of};
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{CameraConfig, Renderer};
+use sim::render::{container_look, scene_of, CameraConfig, Renderer};
 use sim::world::{World, WorldConfig};
 
 /// Sim seconds timed per camera.

@@ -11,9 +11,8 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::Deserialize;
-use thiserror::Error;
 
-use crate::data_files;
+use crate::data_files::{self, DataFileError, DataKind};
 use crate::perturb::Param;
 
 /// The embedded cameras, in the order [`CameraConfig::list`] gives them.
@@ -28,37 +27,6 @@ const NAMES: [&str; 3] = ["1", "2", "3"];
 /// Mixed into a perturbation seed so that the camera's draws do not repeat
 /// the physical parameters' draws of the same seed.
 const CAMERA_STREAM: u64 = 0xca3e_7a5e_0f1e_1d5e;
-
-/// Why a camera could not be loaded.
-#[derive(Debug, Error)]
-pub enum CameraError {
-    /// No camera of that name.
-    #[error("unknown camera `{name}`; known cameras: {}", .known.join(", "))]
-    Unknown {
-        /// The name asked for.
-        name: String,
-        /// The names that exist.
-        known: &'static [&'static str],
-    },
-    /// The file is not valid TOML for a camera.
-    #[error("camera `{name}`: {source}")]
-    Parse {
-        /// The camera (file name without `.toml`, or `<text>`).
-        name: String,
-        /// What the parser said (names the key).
-        source: toml::de::Error,
-    },
-    /// A value is out of its allowed range.
-    #[error("camera `{name}`: `{key}` {reason}")]
-    Invalid {
-        /// The camera.
-        name: String,
-        /// The key at fault.
-        key: &'static str,
-        /// What is allowed.
-        reason: &'static str,
-    },
-}
 
 /// The sensor and lens.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -198,24 +166,18 @@ impl CameraConfig {
     }
 
     /// The embedded camera `name`.
-    pub fn load(name: &str) -> Result<CameraConfig, CameraError> {
-        let text = data_files::embedded(&EMBEDDED, name).map_err(|_| CameraError::Unknown {
-            name: name.to_owned(),
-            known: &NAMES,
-        })?;
+    pub fn load(name: &str) -> Result<CameraConfig, DataFileError> {
+        let text = data_files::embedded(DataKind::Camera, &EMBEDDED, name)?;
         CameraConfig::parse(name, text)
     }
 
     /// Parses and validates the text of a camera file.
-    pub fn from_toml_str(text: &str) -> Result<CameraConfig, CameraError> {
+    pub fn from_toml_str(text: &str) -> Result<CameraConfig, DataFileError> {
         CameraConfig::parse("<text>", text)
     }
 
-    fn parse(name: &str, text: &str) -> Result<CameraConfig, CameraError> {
-        let camera: CameraConfig = toml::from_str(text).map_err(|source| CameraError::Parse {
-            name: name.to_owned(),
-            source,
-        })?;
+    fn parse(name: &str, text: &str) -> Result<CameraConfig, DataFileError> {
+        let camera: CameraConfig = data_files::parse(DataKind::Camera, name, text)?;
         camera.validate()?;
         Ok(camera)
     }
@@ -268,12 +230,8 @@ impl CameraConfig {
         out
     }
 
-    fn validate(&self) -> Result<(), CameraError> {
-        let bad = |key: &'static str, reason: &'static str| CameraError::Invalid {
-            name: self.name.clone(),
-            key,
-            reason,
-        };
+    fn validate(&self) -> Result<(), DataFileError> {
+        let bad = |key, reason| DataFileError::invalid(DataKind::Camera, &self.name, key, reason);
         let image = &self.image;
         if !(16..=1280).contains(&image.width) || !(16..=720).contains(&image.height) {
             return Err(bad(

@@ -9,7 +9,7 @@ use crate::arm::{Arm, POUR_JOINT};
 use crate::container::Container;
 use crate::drink::Drink;
 use crate::perturb::Perturbation;
-use crate::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use crate::render::{container_look, scene_of, CameraConfig, Renderer};
 use crate::scenario::{Scenario, CHANGE_AT_MS, REMOVE_AT_MS};
 use crate::world::{World, WorldConfig};
 use anyhow::{anyhow, bail, Context, Result};
@@ -59,43 +59,6 @@ const CONNECT_WAIT: Duration = Duration::from_secs(20);
 const SCALE_EVERY_TICKS: u64 = 10;
 /// Frames rendered but not yet delivered (latency / frame period + 1).
 const FRAMES_IN_FLIGHT: usize = 8;
-
-/// The renderer's view of a container.
-pub fn container_look(container: &Container) -> ContainerLook {
-    ContainerLook {
-        profile_m: container.profile_m().to_vec(),
-        wall_m: container.wall_thickness_m(),
-        transparent: container.transparent(),
-        body_rgb: container.tint_rgb(),
-        graduations_z_m: container
-            .graduations_ml()
-            .iter()
-            .map(|&ml| container.height_m_at_volume(ml))
-            .collect(),
-    }
-}
-
-/// The scene the camera sees now.
-pub fn scene_of(world: &World) -> Scene {
-    let drink = world.drink();
-    let stream = world.stream();
-    Scene {
-        container_present: world.container_present(),
-        liquid_top_m: world.liquid_height_m(),
-        foam_top_m: world.foam_top_m(),
-        liquid_rgb: drink.colour,
-        translucency: drink.translucency,
-        foam_rgb: drink.foam_colour,
-        stream: (stream.outflow_ml_s > 0.05).then_some(Stream {
-            x_m: stream.lip_world_m[0],
-            y_m: stream.lip_world_m[1],
-            top_z_m: stream.lip_world_m[2],
-            bottom_z_m: stream.landing_z_m.max(world.foam_top_m()),
-            width_m: stream.width_m.max(0.0008),
-        }),
-        exposure_gain: 1.0,
-    }
-}
 
 struct PendingFrame {
     deliver_tick: u64,

@@ -12,10 +12,9 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use serde::Deserialize;
-use thiserror::Error;
 
 use crate::can::M3_PER_ML;
-use crate::data_files::{self, Missing};
+use crate::data_files::{self, DataFileError, DataKind};
 
 const EMBEDDED: [(&str, &str); 5] = [
     ("cup", include_str!("../data/containers/cup.toml")),
@@ -32,45 +31,6 @@ const NAMES: [&str; 5] = ["cup", "measuring-cup", "bowl", "mug", "none"];
 
 /// Entries of the volume-to-height table.
 const HEIGHT_TABLE_LEN: usize = 1025;
-
-/// Why a container could not be loaded.
-#[derive(Debug, Error)]
-pub enum ContainerError {
-    /// No container of that name.
-    #[error("unknown container `{name}`; known containers: {}", .known.join(", "))]
-    Unknown {
-        /// The name asked for.
-        name: String,
-        /// The names that exist.
-        known: Vec<String>,
-    },
-    /// The file could not be read.
-    #[error("cannot read container file {path}: {source}")]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What the system said.
-        source: std::io::Error,
-    },
-    /// The file is not valid TOML for a container.
-    #[error("container `{name}`: {source}")]
-    Parse {
-        /// The container (file name without `.toml`, or `<text>`).
-        name: String,
-        /// What the parser said (names the key).
-        source: toml::de::Error,
-    },
-    /// A value is out of its allowed range.
-    #[error("container `{name}`: `{key}` {reason}")]
-    Invalid {
-        /// The container.
-        name: String,
-        /// The key at fault.
-        key: &'static str,
-        /// What is allowed.
-        reason: &'static str,
-    },
-}
 
 /// A container file as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -92,18 +52,6 @@ struct ContainerSpec {
     profile: Vec<[f64; 2]>,
     #[serde(default)]
     graduations_ml: Vec<f64>,
-}
-
-impl ContainerError {
-    fn missing(name: &str, missing: Missing) -> ContainerError {
-        match missing {
-            Missing::Unknown { known } => ContainerError::Unknown {
-                name: name.to_owned(),
-                known,
-            },
-            Missing::Io { path, source } => ContainerError::Io { path, source },
-        }
-    }
 }
 
 fn yes() -> bool {
@@ -134,29 +82,25 @@ impl Container {
     }
 
     /// The embedded container `name`: `Ok(None)` for `none` (no container).
-    pub fn load(name: &str) -> Result<Option<Container>, ContainerError> {
-        let text =
-            data_files::embedded(&EMBEDDED, name).map_err(|m| ContainerError::missing(name, m))?;
+    pub fn load(name: &str) -> Result<Option<Container>, DataFileError> {
+        let text = data_files::embedded(DataKind::Container, &EMBEDDED, name)?;
         Container::parse(name, text)
     }
 
     /// Container `name` from `DIR/name.toml`; an unknown name lists the
     /// files that are there.
-    pub fn load_from_dir(dir: &Path, name: &str) -> Result<Option<Container>, ContainerError> {
-        let text = data_files::from_dir(dir, name).map_err(|m| ContainerError::missing(name, m))?;
+    pub fn load_from_dir(dir: &Path, name: &str) -> Result<Option<Container>, DataFileError> {
+        let text = data_files::from_dir(DataKind::Container, dir, name)?;
         Container::parse(name, &text)
     }
 
     /// Parses and validates the text of a container file.
-    pub fn from_toml_str(text: &str) -> Result<Option<Container>, ContainerError> {
+    pub fn from_toml_str(text: &str) -> Result<Option<Container>, DataFileError> {
         Container::parse("<text>", text)
     }
 
-    fn parse(name: &str, text: &str) -> Result<Option<Container>, ContainerError> {
-        let spec: ContainerSpec = toml::from_str(text).map_err(|source| ContainerError::Parse {
-            name: name.to_owned(),
-            source,
-        })?;
+    fn parse(name: &str, text: &str) -> Result<Option<Container>, DataFileError> {
+        let spec: ContainerSpec = data_files::parse(DataKind::Container, name, text)?;
         if !spec.present {
             return Ok(None);
         }
@@ -182,12 +126,8 @@ impl Container {
         transparent: bool,
         tint_rgb: [u8; 3],
         graduations_ml: &[f64],
-    ) -> Result<Container, ContainerError> {
-        let bad = |key: &'static str, reason: &'static str| ContainerError::Invalid {
-            name: name.to_owned(),
-            key,
-            reason,
-        };
+    ) -> Result<Container, DataFileError> {
+        let bad = |key, reason| DataFileError::invalid(DataKind::Container, name, key, reason);
         if profile_mm.len() < 2 {
             return Err(bad("profile", "needs at least two [z_mm, r_mm] points"));
         }

@@ -6,12 +6,11 @@
 //! Every physical number is a [`Param`] (nominal value and perturbation
 //! range); the files say which figures are measured and which are estimates.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Deserialize;
-use thiserror::Error;
 
-use crate::data_files::{self, Missing};
+use crate::data_files::{self, DataFileError, DataKind};
 use crate::perturb::Param;
 
 /// Names of the embedded drinks, in the order [`Drink::list`] gives them.
@@ -24,57 +23,6 @@ const EMBEDDED: [(&str, &str); 5] = [
 ];
 
 const NAMES: [&str; 5] = ["coke", "mtn-dew", "sprite", "water", "beer"];
-
-impl DrinkError {
-    fn missing(name: &str, missing: Missing) -> DrinkError {
-        match missing {
-            Missing::Unknown { known } => DrinkError::Unknown {
-                name: name.to_owned(),
-                known,
-            },
-            Missing::Io { path, source } => DrinkError::Io { path, source },
-        }
-    }
-}
-
-/// Why a drink could not be loaded.
-#[derive(Debug, Error)]
-pub enum DrinkError {
-    /// No drink of that name.
-    #[error("unknown drink `{name}`; known drinks: {}", .known.join(", "))]
-    Unknown {
-        /// The name asked for.
-        name: String,
-        /// The names that exist.
-        known: Vec<String>,
-    },
-    /// The file could not be read.
-    #[error("cannot read drink file {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        source: std::io::Error,
-    },
-    /// The file is not valid TOML for a drink.
-    #[error("drink `{name}`: {source}")]
-    Parse {
-        /// The drink (file name without `.toml`, or `<text>`).
-        name: String,
-        /// What the parser said (names the key).
-        source: toml::de::Error,
-    },
-    /// A value is out of its allowed range.
-    #[error("drink `{name}`: `{key}` {reason}")]
-    Invalid {
-        /// The drink.
-        name: String,
-        /// The key at fault.
-        key: &'static str,
-        /// What is allowed.
-        reason: &'static str,
-    },
-}
 
 /// Bubbles rising through the liquid, for the renderer.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -125,39 +73,31 @@ impl Drink {
     }
 
     /// The embedded drink `name`.
-    pub fn load(name: &str) -> Result<Drink, DrinkError> {
-        let text =
-            data_files::embedded(&EMBEDDED, name).map_err(|m| DrinkError::missing(name, m))?;
+    pub fn load(name: &str) -> Result<Drink, DataFileError> {
+        let text = data_files::embedded(DataKind::Drink, &EMBEDDED, name)?;
         Drink::parse(name, text)
     }
 
     /// Drink `name` from `DIR/name.toml`; an unknown name lists the files
     /// that are there.
-    pub fn load_from_dir(dir: &Path, name: &str) -> Result<Drink, DrinkError> {
-        let text = data_files::from_dir(dir, name).map_err(|m| DrinkError::missing(name, m))?;
+    pub fn load_from_dir(dir: &Path, name: &str) -> Result<Drink, DataFileError> {
+        let text = data_files::from_dir(DataKind::Drink, dir, name)?;
         Drink::parse(name, &text)
     }
 
     /// Parses and validates the text of a drink file.
-    pub fn from_toml_str(text: &str) -> Result<Drink, DrinkError> {
+    pub fn from_toml_str(text: &str) -> Result<Drink, DataFileError> {
         Drink::parse("<text>", text)
     }
 
-    fn parse(name: &str, text: &str) -> Result<Drink, DrinkError> {
-        let drink: Drink = toml::from_str(text).map_err(|source| DrinkError::Parse {
-            name: name.to_owned(),
-            source,
-        })?;
+    fn parse(name: &str, text: &str) -> Result<Drink, DataFileError> {
+        let drink: Drink = data_files::parse(DataKind::Drink, name, text)?;
         drink.validate()?;
         Ok(drink)
     }
 
-    fn validate(&self) -> Result<(), DrinkError> {
-        let bad = |key: &'static str, reason: &'static str| DrinkError::Invalid {
-            name: self.name.clone(),
-            key,
-            reason,
-        };
+    fn validate(&self) -> Result<(), DataFileError> {
+        let bad = |key, reason| DataFileError::invalid(DataKind::Drink, &self.name, key, reason);
         const ORDER: &str = "needs finite numbers with range[0] <= nominal <= range[1]";
         let params: [(&'static str, &Param); 6] = [
             ("density_g_ml", &self.density_g_ml),
@@ -240,7 +180,10 @@ mod tests {
         }
         assert!(matches!(
             Drink::load_from_dir(&dir, "../drinks/coke"),
-            Err(DrinkError::Unknown { .. })
+            Err(DataFileError::Unknown {
+                kind: DataKind::Drink,
+                ..
+            })
         ));
     }
 

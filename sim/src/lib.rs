@@ -8,7 +8,7 @@ pub mod camera;
 pub mod can;
 pub mod cell;
 pub mod container;
-mod data_files;
+pub mod data_files;
 pub mod drink;
 pub mod foam;
 pub mod perturb;

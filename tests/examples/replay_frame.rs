@@ -3,9 +3,8 @@
 //! empty cup rendered with the same seed). For diagnosis.
 
 use perception::{Estimator, Rgb8};
-use sim::cell::container_look;
 use sim::container::Container;
-use sim::render::{CameraConfig, Renderer, Scene};
+use sim::render::{container_look, CameraConfig, Renderer, Scene};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

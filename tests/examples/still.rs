@@ -3,10 +3,9 @@
 //! PNG and prints what perception reads in it. For looking at the camera.
 
 use perception::{Estimator, Rgb8};
-use sim::cell::container_look;
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{CameraConfig, Renderer, Scene};
+use sim::render::{container_look, CameraConfig, Renderer, Scene};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -6,11 +6,10 @@ use perception::{Estimator, Rgb8};
 use rt_control::{q7_from_tilt, Controller, ControllerConfig, Inputs, Outputs};
 use shared_types::{FixedName, LevelEstimate, PourRequest, Stage};
 use sim::arm::{Arm, POUR_JOINT};
-use sim::cell::{container_look, scene_of};
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::perturb::Perturbation;
-use sim::render::{CameraConfig, Renderer};
+use sim::render::{container_look, scene_of, CameraConfig, Renderer};
 use sim::world::{World, WorldConfig};
 
 /// One sample of the trace, every 100 ms of sim time.

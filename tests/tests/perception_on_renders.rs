@@ -7,10 +7,9 @@
 //! reference's; every other frame has the stream falling in front.
 
 use perception::{Estimator, Rgb8};
-use sim::cell::container_look;
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use sim::render::{container_look, CameraConfig, ContainerLook, Renderer, Scene, Stream};
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
 const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
@@ -73,7 +72,7 @@ fn sweep_in(
     drink: &Drink,
     foam_mm: f64,
 ) -> Worst {
-    let height_m = look.height_m();
+    let height_m = look.container().inner_height_m();
     let mut renderer = Renderer::new(camera, Some(look), 3);
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let mut estimator = Estimator::new();
@@ -192,9 +191,9 @@ fn perception_water_works() {
 fn perception_diagnose_container() {
     let var = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_owned());
     let look = look(&var("DIAG_CONTAINER", "cup"));
-    let r_in = look.radius_m(0.0);
-    let r_rim = look.radius_m(look.height_m());
-    let rim = look.height_m();
+    let r_in = look.container().radius_m_at(0.0);
+    let rim = look.container().inner_height_m();
+    let r_rim = look.container().rim_radius_m();
     for &name in CameraConfig::list() {
         for seed in CAMERA_SEEDS {
             let camera = CameraConfig::load(name).unwrap().perturbed(seed);
@@ -276,7 +275,7 @@ fn perception_diagnose_levels() {
     let drink = Drink::load(&var("DIAG_DRINK", "coke")).unwrap();
     let foam_mm: f64 = var("DIAG_FOAM_MM", "0").parse().unwrap();
     let look = look(&var("DIAG_CONTAINER", "cup"));
-    let height_m = look.height_m();
+    let height_m = look.container().inner_height_m();
     let mut renderer = Renderer::new(&camera, Some(&look), 3);
     let (w, h) = renderer.size();
     let mut reference = vec![0u8; renderer.frame_bytes()];
@@ -393,7 +392,7 @@ fn perception_keeps_reference_over_a_missed_frame_works() {
         seq += 1;
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0)
     };
-    let level_m = 0.5 * look.height_m();
+    let level_m = 0.5 * look.container().inner_height_m();
     let filled = scene(&drink, level_m, level_m, None);
     let gone = Scene {
         container_present: false,

@@ -1,0 +1,51 @@
+//! The camera: renders what a colour camera looking at the target container
+//! sees, RGB8, from the world's state.
+//!
+//! What a frame shows: perspective projection; the background seen through
+//! the glass walls, shifted a little by their refraction and darkened at
+//! grazing angles; a highlight on the rim and a dark ring at the base; the
+//! liquid's Beer-Lambert tint, its cylindrical-lens view of the background,
+//! the surface's Fresnel sheen and meniscus; opaque foam; the falling
+//! stream, motion-blurred (soft edges, streaks along its fall), in front of
+//! the cup; an auto-exposure that drifts by a few percent, deterministic
+//! under the seed; sensor noise.
+//!
+//! One file per role, in the order a frame is made:
+//! - `scene`: what the camera looks at, built from the sim's data: the
+//!   container ([`ContainerLook`], the [`Container`](crate::container::Container)
+//!   itself) and what changes per frame ([`Scene`], [`scene_of`]);
+//! - `projection`: the pinhole camera (pose, rays, projection), over the
+//!   vector and cylinder arithmetic of `geometry`;
+//! - `background`: the wall and the table;
+//! - `glass`: the container's walls, clear or opaque;
+//! - `contents`: the liquid and the foam in the cavity;
+//! - `lines`: the rim's highlight, the base's ring, the graduations;
+//! - `sensor`: exposure drift, gain and noise;
+//! - `stream`: the falling stream and its motion blur;
+//! - `truth`: ground truth ([`FrameTruth`], [`Seen`]);
+//! - `renderer`: the [`Renderer`], which traces the static scene once and
+//!   composes the rest per frame.
+//!
+//! [`Renderer::truth`] and [`Renderer::render_with_mask`] give the ground
+//! truth (levels, the surface's rows, what each pixel shows) for tests and
+//! benches. Nothing here is shared with perception: perception sees pixels.
+
+mod background;
+mod contents;
+mod geometry;
+mod glass;
+mod lines;
+mod projection;
+mod renderer;
+mod scene;
+mod sensor;
+mod stream;
+mod truth;
+
+#[cfg(test)]
+mod tests;
+
+pub use crate::camera::{Background, CameraConfig, ImageSpec, Light, Pose, TableLook, WallLook};
+pub use renderer::Renderer;
+pub use scene::{container_look, scene_of, ContainerLook, Scene, Stream, LIQUID_REFERENCE_PATH_M};
+pub use truth::{FrameTruth, Seen};

@@ -1,0 +1,246 @@
+//! The [`Renderer`]: one camera and one container. The scene is static
+//! except for the contents and the stream, so [`Renderer::new`] traces
+//! every pixel's ray once (the background, the glass, the cavity) and
+//! draws the container's lines; a frame then exposes the static image,
+//! shades the cavity for the current liquid and foam, and draws the stream.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use super::background::BackgroundLook;
+use super::contents::{refracted_background, trace_cavity, Cavity};
+use super::glass::{glass_view, through_shell, Glass};
+use super::lines::{draw_lines, over};
+use super::projection::Pinhole;
+use super::scene::{ContainerLook, Scene};
+use super::sensor::{self, Exposure, NOISE_OFFSETS};
+use super::stream::draw_stream;
+use super::truth::{frame_truth, FrameTruth, Seen};
+use crate::camera::CameraConfig;
+
+/// Renders frames for one camera and one container.
+pub struct Renderer {
+    camera: Pinhole,
+    /// The container, `None` for an empty table.
+    look: Option<ContainerLook>,
+    /// Background with the empty container's glass and lines drawn, bytes.
+    base_u8: Vec<u8>,
+    /// The background alone (the container taken away), bytes.
+    bare_u8: Vec<u8>,
+    /// What each pixel of `base_u8` shows: background or container.
+    base_seen: Vec<u8>,
+    cavity: Cavity,
+    noise: Vec<i8>,
+    rng: Pcg64Mcg,
+    exposure: Exposure,
+    frame_period_s: f64,
+    /// Frames rendered (or skipped) so far: the exposure's clock.
+    frame: u64,
+    /// The gain of the last frame.
+    last_gain: f64,
+}
+
+impl Renderer {
+    /// Traces the static scene. `container` is `None` for an empty table.
+    /// `seed` fixes the sensor noise, the exposure drift's phases and the
+    /// stream's streaks.
+    pub fn new(config: &CameraConfig, container: Option<&ContainerLook>, seed: u64) -> Renderer {
+        let camera = Pinhole::new(config);
+        let (width, height) = (camera.width_px, camera.height_px);
+        let bg = BackgroundLook::new(config, camera.focal_px);
+        let mut base = vec![[0.0f32; 3]; width * height];
+        let mut bare = vec![[0.0f32; 3]; width * height];
+        let mut base_seen = vec![Seen::Background as u8; width * height];
+        let mut rays = Vec::new();
+        let eye = camera.position_m;
+        for v in 0..height {
+            for u in 0..width {
+                let dir = camera.ray(u as f64 + 0.5, v as f64 + 0.5);
+                let index = v * width + u;
+                let plain = bg.colour(eye, dir);
+                bare[index] = plain;
+                base[index] = plain;
+                let Some(look) = container else {
+                    continue;
+                };
+                let body = look.container();
+                let keep = match glass_view(body, eye, dir) {
+                    Glass::Miss => 1.0,
+                    Glass::Opaque(rgb) => {
+                        base[index] = rgb;
+                        base_seen[index] = Seen::Container as u8;
+                        continue;
+                    }
+                    Glass::Clear(keep) => {
+                        let (o, d) = through_shell(body, eye, dir).unwrap_or((eye, dir));
+                        base[index] = bg.colour(o, d).map(|c| c * keep);
+                        base_seen[index] = Seen::Container as u8;
+                        keep
+                    }
+                };
+                if let Some(mut ray) = trace_cavity(body, eye, dir, index as u32) {
+                    // What the glass does to the light applies to the
+                    // refracted view as well.
+                    let seen = refracted_background(&bg, body, eye, dir, &ray);
+                    ray.refracted = seen.map(|c| c * keep);
+                    rays.push(ray);
+                }
+            }
+        }
+        // The lines' far halves are part of what is seen through the
+        // contents, straight or through the liquid lens alike; their near
+        // halves lie over whatever fills the cup.
+        let layers = container.map(|look| draw_lines(&camera, look, &mut base_seen));
+        if let Some(layers) = &layers {
+            for (px, &layer) in base.iter_mut().zip(&layers.far) {
+                *px = over(layer, *px);
+            }
+            for ray in &mut rays {
+                let i = ray.index as usize;
+                ray.refracted = over(layers.far[i], ray.refracted);
+                ray.near = layers.near[i];
+            }
+        }
+        let in_front = |index: usize, px: [f32; 3]| match &layers {
+            Some(layers) => over(layers.near[index], px),
+            None => px,
+        };
+        let finished: Vec<[f32; 3]> = base
+            .iter()
+            .enumerate()
+            .map(|(index, &px)| in_front(index, px))
+            .collect();
+        let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_ca3e);
+        let noise = sensor::noise_table(
+            width * height * 3,
+            config.light.noise_grey.nominal,
+            &mut rng,
+        );
+        let exposure = Exposure::new(&config.light, &mut rng);
+        let to_bytes = |image: &[[f32; 3]]| -> Vec<u8> {
+            image
+                .iter()
+                .flat_map(|px| px.map(|c| c.round().clamp(0.0, 255.0) as u8))
+                .collect()
+        };
+        Renderer {
+            camera,
+            look: container.cloned(),
+            base_u8: to_bytes(&finished),
+            bare_u8: to_bytes(&bare),
+            base_seen,
+            cavity: Cavity {
+                rays,
+                plain: base,
+                sky_rgb: bg.sky_rgb(),
+            },
+            noise,
+            rng,
+            exposure,
+            frame_period_s: 1.0 / config.image.frame_rate_hz,
+            frame: 0,
+            last_gain: exposure.base,
+        }
+    }
+
+    /// Image size, px.
+    pub fn size(&self) -> (usize, usize) {
+        (self.camera.width_px, self.camera.height_px)
+    }
+
+    /// Bytes of one RGB8 frame.
+    pub fn frame_bytes(&self) -> usize {
+        self.camera.width_px * self.camera.height_px * 3
+    }
+
+    /// Pixel of a world point.
+    pub fn project(&self, p_m: [f64; 3]) -> Option<(f64, f64)> {
+        self.camera.project(p_m)
+    }
+
+    /// The camera's gain (exposure and drift, without `Scene::exposure_gain`)
+    /// at frame `frame` of this renderer's clock.
+    pub fn exposure_at(&self, frame: u64) -> f64 {
+        self.exposure.gain(frame as f64 * self.frame_period_s)
+    }
+
+    /// The whole gain of the last frame rendered (1 before the first).
+    pub fn last_gain(&self) -> f64 {
+        self.last_gain
+    }
+
+    /// Frames rendered or skipped so far.
+    pub fn frame_index(&self) -> u64 {
+        self.frame
+    }
+
+    /// Moves the exposure's clock on by `frames`, as if they had been
+    /// rendered and dropped (a test's way to look at a later moment).
+    pub fn skip_frames(&mut self, frames: u64) {
+        self.frame += frames;
+    }
+
+    /// Where `scene` puts the liquid and the foam, or `None` without a
+    /// container (or with it taken away).
+    pub fn truth(&self, scene: &Scene) -> Option<FrameTruth> {
+        let look = self.look.as_ref()?;
+        if !scene.container_present {
+            return None;
+        }
+        Some(frame_truth(&self.camera, look.container(), scene))
+    }
+
+    /// Renders `scene` into `out` (RGB8, `frame_bytes()` long) and moves
+    /// the exposure's clock on by one frame. Does not allocate.
+    pub fn render(&mut self, scene: &Scene, out: &mut [u8]) {
+        self.render_into(scene, out, None);
+    }
+
+    /// As [`Renderer::render`], and writes what each pixel shows into
+    /// `mask` (one [`Seen`] byte per pixel, `width * height` long).
+    pub fn render_with_mask(&mut self, scene: &Scene, out: &mut [u8], mask: &mut [u8]) {
+        self.render_into(scene, out, Some(mask));
+    }
+
+    fn render_into(&mut self, scene: &Scene, out: &mut [u8], mut mask: Option<&mut [u8]>) {
+        let n = self.camera.width_px * self.camera.height_px;
+        if out.len() < n * 3 || mask.as_ref().is_some_and(|m| m.len() < n) {
+            return;
+        }
+        let gain_wanted = scene.exposure_gain * self.exposure_at(self.frame);
+        self.frame += 1;
+        let step = sensor::gain_step(gain_wanted);
+        let gain = sensor::step_gain(step);
+        self.last_gain = f64::from(gain);
+        let offset = self.rng.gen_range(0..NOISE_OFFSETS);
+        let noise = &self.noise[offset..offset + n * 3];
+        let look = self.look.as_ref().filter(|_| scene.container_present);
+        let image = if look.is_some() {
+            &self.base_u8
+        } else {
+            &self.bare_u8
+        };
+        sensor::expose(image, noise, step, &mut out[..n * 3]);
+        if let Some(mask) = mask.as_deref_mut() {
+            if look.is_some() {
+                mask[..n].copy_from_slice(&self.base_seen);
+            } else {
+                mask[..n].fill(Seen::Background as u8);
+            }
+        }
+        if let Some(look) = look {
+            self.cavity.shade(
+                look.container(),
+                scene,
+                gain,
+                noise,
+                out,
+                mask.as_deref_mut(),
+            );
+        }
+        if let Some(stream) = scene.stream {
+            let streaks = [0; 3].map(|_| self.rng.gen::<f32>() * std::f32::consts::TAU);
+            draw_stream(&self.camera, &stream, scene, gain, streaks, out, mask);
+        }
+    }
+}
