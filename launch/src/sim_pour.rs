@@ -336,9 +336,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 })?;
                 watch.restart();
                 waiting_for_glass = None;
-            } else if watch.clock_ns.saturating_sub(since_ns)
-                > (p.wait_for_glass_s * 1e9) as u64
-            {
+            } else if watch.clock_ns.saturating_sub(since_ns) > (p.wait_for_glass_s * 1e9) as u64 {
                 eprintln!(
                     "pour: gave up waiting for {} after {} s",
                     if asked == Outcome::NoContainer {
@@ -420,9 +418,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         realtime: p.realtime,
         level_settled: status.stage() == Some(Stage::Finished) && status.level_settled(),
         frame_rate_hz: watch.schedule.map(|s| s.frame_rate_hz),
-        perception_latency_ms: watch
-            .schedule
-            .map(|s| s.perception_latency_ns as f64 / 1e6),
+        perception_latency_ms: watch.schedule.map(|s| s.perception_latency_ns as f64 / 1e6),
     })
 }
 
@@ -504,8 +500,7 @@ impl Watch {
 
     /// The controller's `Finished` status, once it has come.
     fn finished(&self) -> Option<ControllerStatus> {
-        self.status
-            .filter(|s| s.stage() == Some(Stage::Finished))
+        self.status.filter(|s| s.stage() == Some(Stage::Finished))
     }
 
     /// Perception has shown a present, transparent container in every
@@ -568,9 +563,7 @@ impl Watch {
     fn print_progress(&self, interactive: bool) {
         let Some(s) = self.status else { return };
         let stage = s.stage().map_or("?", Stage::name);
-        let scale = self
-            .scale
-            .map_or(0.0, |r| r.truth_scale_level * 100.0);
+        let scale = self.scale.map_or(0.0, |r| r.truth_scale_level * 100.0);
         let line = format!(
             "t {:6.2} s  {:<13} tilt {:5.1} deg  level {:5.1} %  foam top {:5.1} %  scale {:5.1} %  spill {:4.1} ml",
             self.sim_time_s(),

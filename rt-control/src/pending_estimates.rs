@@ -80,8 +80,7 @@ impl PendingEstimates {
             let Some(oldest) = self.ring[self.head] else {
                 break;
             };
-            let usable =
-                schedule.is_none_or(|s| s.estimate_usable(oldest.capture_time_ns, now_ns));
+            let usable = schedule.is_none_or(|s| s.estimate_usable(oldest.capture_time_ns, now_ns));
             if !usable {
                 break;
             }

@@ -12,11 +12,10 @@ use rt_control::{
 use shared_types::schedule::{DEFAULT_PERCEPTION_LATENCY_MS, MAX_POUR_SIM_S};
 use shared_types::{Clock, FixedName, PourRequest, Schedule, Stage};
 use sim::arm::{Arm, POUR_JOINT};
-use sim::cell::{container_look, scene_of};
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::perturb::Perturbation;
-use sim::render::{CameraConfig, Renderer};
+use sim::render::{container_look, scene_of, CameraConfig, Renderer};
 use sim::world::{World, WorldConfig};
 
 /// One sample of the trace, every 100 ms of sim time.

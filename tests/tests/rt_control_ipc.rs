@@ -5,8 +5,7 @@
 use iceoryx2::prelude::*;
 use shared_types::services::{wait_wakeup, wake_sim};
 use shared_types::{
-    ArmState, FixedName, Instance, Outcome, PourRequest, Stage, Validate, LAYOUT_VERSION,
-    NS_PER_MS,
+    ArmState, FixedName, Instance, Outcome, PourRequest, Stage, Validate, LAYOUT_VERSION, NS_PER_MS,
 };
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
@@ -48,7 +47,10 @@ fn rt_control_invalid_request_is_answered_works() {
     let state_topic = cell.arm_state(&node).expect("arm state");
     let request_topic = cell.pour_requests(&node).expect("requests");
     let states = state_topic.publisher_builder().create().expect("publisher");
-    let requests = request_topic.publisher_builder().create().expect("publisher");
+    let requests = request_topic
+        .publisher_builder()
+        .create()
+        .expect("publisher");
     let statuses = cell
         .controller_status(&node)
         .expect("status")
@@ -102,5 +104,9 @@ fn rt_control_invalid_request_is_answered_works() {
     }
     let answer = answer.expect("rt-control answered request 7");
     assert_eq!(answer.stage(), Some(Stage::Finished), "{answer:?}");
-    assert_eq!(answer.outcome(), Some(Outcome::InvalidRequest), "{answer:?}");
+    assert_eq!(
+        answer.outcome(),
+        Some(Outcome::InvalidRequest),
+        "{answer:?}"
+    );
 }
