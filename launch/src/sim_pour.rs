@@ -375,8 +375,11 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             if upright { ", the can upright" } else { "" }
         );
     }
+    // The status at the end, as the controller first said it (the later
+    // ones repeat it with newer estimates).
     let status = watch
-        .status
+        .finished()
+        .or(watch.status)
         .ok_or_else(|| anyhow!("rt-control never reported"))?;
     let reading = watch
         .final_reading
@@ -472,6 +475,8 @@ struct Watch {
     /// The robot's clock as last reported by rt-control, ns.
     clock_ns: u64,
     status: Option<ControllerStatus>,
+    /// The first status of the current request that said `Finished`.
+    finished_status: Option<ControllerStatus>,
     scale: Option<ScaleReading>,
     /// Estimates by capture time, newest last (a few seconds' worth).
     estimates: std::collections::VecDeque<LevelEstimate>,
@@ -489,18 +494,23 @@ const READINGS_KEPT: usize = 512;
 impl Watch {
     fn status_seen(&mut self, s: ControllerStatus) {
         self.status = Some(s);
+        if self.finished_status.is_none() && s.stage() == Some(Stage::Finished) {
+            self.finished_status = Some(s);
+        }
         self.pick_final_reading();
     }
 
     /// A new request went out: forget how the last one ended.
     fn restart(&mut self) {
         self.status = None;
+        self.finished_status = None;
         self.final_reading = None;
     }
 
-    /// The controller's `Finished` status, once it has come.
+    /// The controller's first `Finished` status (later ones repeat it every
+    /// 10 ms), once it has come.
     fn finished(&self) -> Option<ControllerStatus> {
-        self.status.filter(|s| s.stage() == Some(Stage::Finished))
+        self.finished_status
     }
 
     /// Perception has shown a present, transparent container in every
