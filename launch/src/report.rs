@@ -1,4 +1,7 @@
-//! The pour's result: printed for a person, or as one JSON object.
+//! The pour's result: printed for a person, or as one JSON object. The
+//! JSON fields are an interface scripts depend on: add fields, never rename
+//! or drop one. Figures marked referee come from the simulator's truth
+//! (the scale service) and exist only in simulation.
 
 use serde::Serialize;
 
@@ -14,15 +17,16 @@ pub struct Summary {
     /// Level from the scale's mass through the container's volume curve
     /// (the simulator's referee).
     pub final_level_pct_scale: f64,
-    /// Volume from the scale: mass / density.
+    /// Volume from the scale: mass / density (what a real scale gives).
     pub volume_ml_scale: f64,
     /// The paper's analytic cylinder model at the final tilt (rt-control's).
     pub predicted_volume_ml: f64,
-    /// Liquid that overflowed or missed the container.
+    /// Liquid that overflowed or missed the container (the simulator's
+    /// referee).
     pub spill_ml: f64,
-    /// Liquid that clung to the can and ran down its outside.
+    /// Liquid that clung to the can and ran down its outside (referee).
     pub dribble_ml: f64,
-    /// Foam left on top at the end, % of container height.
+    /// Foam left on top at the end, % of container height (referee).
     pub foam_pct_end: f64,
     /// Robot (sim) time from the first tilt to upright again.
     pub pour_time_s: f64,
@@ -59,9 +63,10 @@ impl Summary {
              target             {:.1} % of the {}\n\
              final level        {} by vision, {:.1} % by the scale\n\
              volume             {:.1} ml by the scale, {:.1} ml predicted (cylinder model)\n\
-             spill              {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
+             spill (sim truth)  {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
+             settled            {}\n\
              seed               {}",
             self.outcome,
             self.target_pct,
@@ -77,6 +82,11 @@ impl Summary {
             self.sim_time_s,
             if self.upright { "upright" } else { "NOT upright" },
             self.max_tilt_deg,
+            if self.level_settled {
+                "yes: liquid in flight landed, no head left"
+            } else {
+                "no: the controller finished before the level settled"
+            },
             self.seed,
         )
     }
