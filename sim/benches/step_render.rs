@@ -1,5 +1,6 @@
 //! `cargo bench -p sim`: the cost of one second of sim time in pour-sim,
-//! 1 kHz physics (`World::step`) plus 60 camera frames, on one core.
+//! 1 kHz physics (`World::step`) plus the camera's frames (60 a second, on
+//! the cell's schedule), on one core.
 //!
 //! A coke pour into the paper's cup, seen by each camera: the can tips to
 //! 60 degrees over 2 s, holds, tips further, and comes back, so that frames
@@ -9,6 +10,8 @@
 
 use std::time::Instant;
 
+use shared_types::schedule::DEFAULT_PERCEPTION_LATENCY_MS;
+use shared_types::{Clock, Schedule};
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::render::{container_look, scene_of, CameraConfig, Renderer};
@@ -51,6 +54,13 @@ fn main() {
             continue;
         }
         let camera = CameraConfig::load(name).expect("embedded camera");
+        // The cell's own schedule: frames at the camera file's rate.
+        let schedule = Schedule::new(
+            Clock::Lockstep,
+            camera.image.frame_rate_hz,
+            DEFAULT_PERCEPTION_LATENCY_MS,
+        )
+        .expect("the camera file's frame rate");
         let mut world =
             World::new(WorldConfig::new(drink.clone(), container.clone())).expect("world");
         let mut renderer = Renderer::new(&camera, look.as_ref(), 1);
@@ -65,7 +75,7 @@ fn main() {
             for _ in 0..1000 {
                 let t_s = tick as f64 * 1e-3;
                 world.step(1e-3, tilt_at(t_s));
-                if tick >= (next_frame as f64 * 1000.0 / 60.0).round() as u64 {
+                if tick >= schedule.frame_tick(next_frame) {
                     let r = Instant::now();
                     renderer.render(&scene_of(&world), &mut frame);
                     rendering += r.elapsed().as_secs_f64();
