@@ -79,6 +79,7 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     perturb: if p.perturb { seed } else { 0 },
                     scenario: "plain".into(),
                     wait_for_glass_s: 10.0,
+                    require_rt: false,
                 };
                 let summary = sim_pour::run(&request)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));

@@ -28,6 +28,31 @@ enum BenchCommand {
     /// after another; prints a Markdown table of level errors and pour
     /// times, and the run speed against real time.
     Pours(PoursArgs),
+    /// rt-control ticked in real time by this process playing the robot
+    /// (1 ms deadlines on CLOCK_MONOTONIC, a toy glass and camera), pouring
+    /// again and again: rt-control's cycle compute time, the clock's
+    /// wake-up jitter, the round trip and deadline misses.
+    Rt(RtArgs),
+    /// Burns one core until stopped (what `bench rt --hog` runs per core).
+    #[command(hide = true)]
+    Hog,
+}
+
+#[derive(Debug, clap::Args)]
+struct RtArgs {
+    /// Robot time to run, s (at wall-clock rate).
+    #[arg(long, default_value_t = 60.0)]
+    seconds: f64,
+    /// Run a CPU-hogging process on every core meanwhile.
+    #[arg(long)]
+    hog: bool,
+    /// SCHED_FIFO priority of this process's clock thread (0: normal
+    /// scheduling); rt-control asks for 80.
+    #[arg(long, default_value_t = 70)]
+    clock_priority: i32,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -102,6 +127,11 @@ struct SimArgs {
     /// opaque, before giving up.
     #[arg(long, default_value_t = 30.0)]
     wait_for_glass_s: f64,
+    /// Refuse to run when the host refuses real-time priority or locked
+    /// memory to rt-control (and to pour-sim with --realtime); by default
+    /// they warn once and run.
+    #[arg(long)]
+    require_rt: bool,
     /// Show what the simulator's data files offer (drinks, containers,
     /// cameras, scenarios) and exit.
     #[arg(long)]
@@ -113,6 +143,60 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Sim(args) => sim(args),
         Command::Bench(BenchCommand::Pours(args)) => bench_pours(args),
+        Command::Bench(BenchCommand::Rt(args)) => bench_rt(args),
+        Command::Bench(BenchCommand::Hog) => launch::bench_rt::hog(),
+    }
+}
+
+fn bench_rt(args: RtArgs) -> ExitCode {
+    let bench = launch::bench_rt::RtBench {
+        seconds: args.seconds,
+        hog: args.hog,
+        clock_priority: args.clock_priority,
+    };
+    match launch::bench_rt::run(&bench) {
+        Ok(f) => {
+            if args.json {
+                match serde_json::to_string(&f) {
+                    Ok(text) => println!("{text}"),
+                    Err(e) => {
+                        eprintln!("pour: cannot write JSON: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                println!(
+                    "{} s real time{}, {} ticks, {} pours\n\
+                     rt-control cycle compute  p50 {:.2} us  p99 {:.2} us  max {:.2} us ({})\n\
+                     clock wake-up jitter      p50 {:.2} us  p99 {:.2} us  p99.9 {:.2} us  max {:.2} us ({})\n\
+                     round trip to command     p50 {:.2} us  p99 {:.2} us  p99.9 {:.2} us  max {:.2} us\n\
+                     deadline misses           {}",
+                    f.seconds,
+                    if f.hog { " with a hog on every core" } else { "" },
+                    f.ticks,
+                    f.pours_finished,
+                    f.cycle_compute_p50_us,
+                    f.cycle_compute_p99_us,
+                    f.cycle_compute_max_us,
+                    if f.rt_priority_granted { "SCHED_FIFO" } else { "normal scheduling" },
+                    f.wakeup_jitter_p50_us,
+                    f.wakeup_jitter_p99_us,
+                    f.wakeup_jitter_p999_us,
+                    f.wakeup_jitter_max_us,
+                    if f.clock_rt_priority_granted { "SCHED_FIFO" } else { "normal scheduling" },
+                    f.round_trip_p50_us,
+                    f.round_trip_p99_us,
+                    f.round_trip_p999_us,
+                    f.round_trip_max_us,
+                    f.deadline_misses,
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("pour: {e:#}");
+            ExitCode::from(2)
+        }
     }
 }
 
@@ -143,6 +227,7 @@ fn sim(args: SimArgs) -> ExitCode {
         perturb: args.perturb,
         scenario: args.scenario,
         wait_for_glass_s: args.wait_for_glass_s,
+        require_rt: args.require_rt,
     };
     match sim_pour::run(&request) {
         Ok(summary) => {

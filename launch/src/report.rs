@@ -50,6 +50,24 @@ pub struct Summary {
     pub frame_rate_hz: Option<f64>,
     /// From exposure to estimate in the cell's schedule, ms.
     pub perception_latency_ms: Option<f64>,
+    /// rt-control's cycle: from a tick's state to its command, us
+    /// (median, 99th percentile, largest) over the whole run.
+    pub cycle_compute_p50_us: f64,
+    pub cycle_compute_p99_us: f64,
+    pub cycle_compute_max_us: f64,
+    /// Between two ticks reaching rt-control, us (1000 at the robot's
+    /// rate; lockstep runs faster).
+    pub tick_period_p99_us: f64,
+    pub tick_period_max_us: f64,
+    /// Age of the estimate the controller used, robot clock, ms.
+    pub estimate_age_p99_ms: f64,
+    pub estimate_age_max_ms: f64,
+    /// Ticks the robot got no command for in time.
+    pub deadline_misses: u64,
+    /// rt-control ran under SCHED_FIFO.
+    pub rt_priority_granted: bool,
+    /// rt-control's memory was locked.
+    pub memory_locked: bool,
 }
 
 impl Summary {
@@ -67,6 +85,8 @@ impl Summary {
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
              settled            {}\n\
+             control cycle      {:.1} / {:.1} / {:.1} us (p50 / p99 / max), {} deadline misses, {}\n\
+             estimate age       {:.1} ms p99, {:.1} ms max at use\n\
              seed               {}",
             self.outcome,
             self.target_pct,
@@ -87,6 +107,17 @@ impl Summary {
             } else {
                 "no: the controller finished before the level settled"
             },
+            self.cycle_compute_p50_us,
+            self.cycle_compute_p99_us,
+            self.cycle_compute_max_us,
+            self.deadline_misses,
+            if self.rt_priority_granted {
+                "SCHED_FIFO"
+            } else {
+                "normal scheduling (real-time priority refused)"
+            },
+            self.estimate_age_p99_ms,
+            self.estimate_age_max_ms,
             self.seed,
         )
     }

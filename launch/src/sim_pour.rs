@@ -48,6 +48,8 @@ pub struct SimPour {
     pub scenario: String,
     /// How long (sim s) to wait for the operator to place a glass.
     pub wait_for_glass_s: f64,
+    /// Refuse to run without real-time priority and locked memory.
+    pub require_rt: bool,
 }
 
 /// How long the children get to connect to each other, wall time.
@@ -109,6 +111,9 @@ fn sim_args(p: &SimPour) -> Vec<String> {
     ]);
     if p.realtime {
         args.push("--realtime".into());
+    }
+    if p.require_rt {
+        args.push("--require-rt".into());
     }
     args
 }
@@ -184,6 +189,9 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     let mut cell = Cell::default();
     let common = vec!["--instance".to_string(), p.instance.clone()];
     let mut control_args = common.clone();
+    if p.require_rt {
+        control_args.push("--require-rt".into());
+    }
     if let Some(settle_s) = p.settle_s {
         control_args.extend([
             "--settle-min-ms".to_string(),
@@ -194,25 +202,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     // Perception measures with the focal length each frame reports, as a
     // RealSense reports its intrinsics; nothing else about the scene.
     cell.spawn("perception", &perception_bin, &common)?;
-    cell.spawn("pour-sim", &sim_bin, &sim_args(p))?;
 
-    // Barrier: rt-control listens for requests and pour-sim is publishing.
-    let deadline = Instant::now() + STARTUP;
-    let requests_topic = instance.pour_requests(&node)?;
-    let scale_topic = instance.scale_readings(&node)?;
-    while requests_topic.dynamic_config().number_of_subscribers() == 0
-        || scale_topic.dynamic_config().number_of_publishers() == 0
-    {
-        if let Some((name, st)) = cell.exited() {
-            bail!("{name} exited during start-up ({})", describe(st));
-        }
-        if Instant::now() > deadline {
-            bail!("the cell did not connect within {} s", STARTUP.as_secs());
-        }
-        if node.wait(Duration::from_millis(5)).is_err() {
-            bail!("interrupted during start-up");
-        }
-    }
     let phase = |what: &str| {
         if std::env::var_os("POUR_TRACE").is_some() {
             eprintln!(
@@ -221,7 +211,15 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             );
         }
     };
-    phase("cell connected");
+    // The request goes out before the robot's clock starts, so rt-control
+    // reads it at tick 0 whatever the machine's speed: a lockstep run is the
+    // same under its seed. (On a robot the clock runs already; nothing
+    // depends on the order there.)
+    let deadline = Instant::now() + STARTUP;
+    let requests_topic = instance.pour_requests(&node)?;
+    wait_until(&node, &mut cell, deadline, || {
+        requests_topic.dynamic_config().number_of_subscribers() > 0
+    })?;
     let mut request_id = 1;
     let name = |s: &str| FixedName::new(s).ok_or_else(|| anyhow!("name '{s}' is too long"));
     let request = PourRequest::pour(
@@ -231,6 +229,12 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         name(&p.container)?,
     );
     requests.send_copy(request)?;
+    cell.spawn("pour-sim", &sim_bin, &sim_args(p))?;
+    let scale_topic = instance.scale_readings(&node)?;
+    wait_until(&node, &mut cell, deadline, || {
+        scale_topic.dynamic_config().number_of_publishers() > 0
+    })?;
+    phase("cell connected");
     // The pre-pour dialogue: a missing or opaque container ends the request
     // with NoContainer / OpaqueContainer; the operator is asked to fix it
     // and the request goes again once perception sees a glass.
@@ -422,7 +426,39 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         level_settled: status.stage() == Some(Stage::Finished) && status.level_settled(),
         frame_rate_hz: watch.schedule.map(|s| s.frame_rate_hz),
         perception_latency_ms: watch.schedule.map(|s| s.perception_latency_ns as f64 / 1e6),
+        cycle_compute_p50_us: round(f64::from(status.timing.compute_p50_us), 2),
+        cycle_compute_p99_us: round(f64::from(status.timing.compute_p99_us), 2),
+        cycle_compute_max_us: round(f64::from(status.timing.compute_max_us), 2),
+        tick_period_p99_us: round(f64::from(status.timing.period_p99_us), 1),
+        tick_period_max_us: round(f64::from(status.timing.period_max_us), 1),
+        estimate_age_p99_ms: round(f64::from(status.timing.estimate_age_p99_ms), 2),
+        estimate_age_max_ms: round(f64::from(status.timing.estimate_age_max_ms), 2),
+        deadline_misses: u64::from(status.timing.deadline_misses),
+        rt_priority_granted: status.flags & ControllerStatus::FLAG_RT_PRIORITY != 0,
+        memory_locked: status.flags & ControllerStatus::FLAG_MEMORY_LOCKED != 0,
     })
+}
+
+/// Waits (wall time, until `deadline`) for `ready`, while no child has
+/// exited and no signal came.
+fn wait_until(
+    node: &Node<ipc::Service>,
+    cell: &mut Cell,
+    deadline: Instant,
+    ready: impl Fn() -> bool,
+) -> Result<()> {
+    while !ready() {
+        if let Some((name, st)) = cell.exited() {
+            bail!("{name} exited during start-up ({})", describe(st));
+        }
+        if Instant::now() > deadline {
+            bail!("the cell did not connect within {} s", STARTUP.as_secs());
+        }
+        if node.wait(Duration::from_millis(5)).is_err() {
+            bail!("interrupted during start-up");
+        }
+    }
+    Ok(())
 }
 
 fn round(value: f64, digits: i32) -> f64 {

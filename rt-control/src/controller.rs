@@ -99,8 +99,8 @@ use crate::shaper::TiltShaper;
 use frames::Frames;
 use pour::Pour;
 use shared_types::{
-    ControllerStatus, LevelEstimate, Outcome, PourRequest, RequestKind, Stage, LAYOUT_VERSION,
-    NS_PER_MS,
+    ControllerStatus, CycleTiming, LevelEstimate, Outcome, PourRequest, RequestKind, Stage,
+    LAYOUT_VERSION, NS_PER_MS,
 };
 use stage::StageState;
 
@@ -175,6 +175,7 @@ impl Default for Outputs {
                 pour_time_ms: 0.0,
                 flags: 0,
                 max_tilt_rad: 0.0,
+                timing: CycleTiming::default(),
             },
             status_due: false,
         }

@@ -9,12 +9,14 @@
 use anyhow::{anyhow, Context, Result};
 use iceoryx2::prelude::*;
 use rt_control::{
-    q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs, PendingEstimates,
+    q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, CycleStats, Inputs, Outputs,
+    PendingEstimates,
 };
+use shared_types::realtime::{enter_realtime, refusal_warning, RealtimeRequest};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{
-    ArmCommand, Instance, InvalidSample, LevelEstimate, Schedule, SequenceCheck, Stage, Validate,
-    LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
+    ArmCommand, ControllerStatus, Instance, InvalidSample, LevelEstimate, Schedule, SequenceCheck,
+    Stage, Validate, LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
 };
 use std::time::{Duration, Instant};
 
@@ -30,8 +32,9 @@ const CLOCK_GONE: Duration = Duration::from_millis(500);
 const STOP_GRACE: Duration = Duration::from_secs(10);
 
 /// Runs until SIGTERM/SIGINT; a pour in progress is aborted first and the
-/// can brought upright.
-pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
+/// can brought upright. `realtime` is asked for once every port exists
+/// (locked memory must not stop iceoryx2 from mapping its segments).
+pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest) -> Result<()> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("rt-control")?;
@@ -58,6 +61,19 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
         .create()?;
     let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
     let mut controller = Controller::new(config).map_err(|e| anyhow!("configuration: {e}"))?;
+    let mut stats = CycleStats::new()?;
+    let (granted, refused_rt) =
+        enter_realtime(realtime).map_err(|e| anyhow!("real-time set-up (--require-rt): {e}"))?;
+    if let Some(line) = refusal_warning("rt-control", &refused_rt) {
+        eprintln!("{line}");
+    }
+    let mut rt_flags = 0;
+    if granted.fifo_priority.is_some() {
+        rt_flags |= ControllerStatus::FLAG_RT_PRIORITY;
+    }
+    if granted.memory_locked {
+        rt_flags |= ControllerStatus::FLAG_MEMORY_LOCKED;
+    }
 
     let mut outputs = Outputs::default();
     let mut ticks = SequenceCheck::new();
@@ -71,6 +87,7 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
     let mut iterations = 0u64;
     let mut last_tick_at = Instant::now();
     let mut last_tick: Option<u64> = None;
+    let mut previous_state_at: Option<Instant> = None;
     loop {
         iterations += 1;
         if iterations.is_multiple_of(64) && stopping.is_none() && node.wait(Duration::ZERO).is_err()
@@ -96,7 +113,9 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
             }
         }
         let Some(state) = state else { continue };
-        last_tick_at = Instant::now();
+        // The tick's compute time runs from here to its command sent.
+        let state_at = Instant::now();
+        last_tick_at = state_at;
         while let Some(sample) = schedules.receive().context("receiving the schedule")? {
             match sample.validate() {
                 Ok(()) => schedule = Some(*sample),
@@ -170,12 +189,27 @@ pub fn run(instance: &str, config: ControllerConfig) -> Result<()> {
         wake_sim
             .notify_with_custom_event_id(EventId::new(wake_sim::COMMAND))
             .context("waking the robot")?;
+        // Bookkeeping after the command is out: it never delays the robot.
+        let period_ns = previous_state_at.map(|p| nanos(state_at.duration_since(p)));
+        stats.tick(nanos(state_at.elapsed()), period_ns);
+        previous_state_at = Some(state_at);
+        stats.robot_lost(state.lost_commands);
+        if let Some(used) = estimate {
+            stats.estimate_age(state.time_ns.saturating_sub(used.capture_time_ns));
+        }
         if outputs.status_due {
+            outputs.status.timing = stats.timing();
+            outputs.status.flags |= rt_flags;
             status_out
                 .send_copy(outputs.status)
                 .context("publishing the status")?;
         }
     }
+}
+
+/// A duration in whole ns, saturating (a u64 holds 584 years).
+fn nanos(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// Samples refused by validation, counted in the cycle and reported once,

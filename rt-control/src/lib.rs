@@ -20,6 +20,7 @@
 pub mod can_model;
 pub mod config;
 pub mod controller;
+pub mod cycle_stats;
 pub mod joint;
 pub mod level_filter;
 pub mod pending_estimates;
@@ -29,6 +30,7 @@ pub mod shaper;
 pub use can_model::CanModel;
 pub use config::{ConfigError, ControllerConfig, LoadError};
 pub use controller::{Controller, Inputs, Outputs, TICK_S};
+pub use cycle_stats::CycleStats;
 pub use joint::{q7_from_tilt, tilt_from_q7, UPRIGHT_Q7_RAD};
 pub use level_filter::{LevelFilter, LevelFit, LEVEL_FILTER_CAPACITY};
 pub use pending_estimates::{PendingEstimates, PENDING_CAPACITY};

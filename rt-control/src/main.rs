@@ -5,6 +5,7 @@ mod cycle;
 
 use clap::Parser;
 use rt_control::ControllerConfig;
+use shared_types::realtime::RealtimeRequest;
 use std::process::ExitCode;
 
 /// The pour controller: state machine, PID, shaper and watchdogs, ticked by
@@ -22,6 +23,18 @@ struct Args {
     /// of the configuration's `settle_min_ms`.
     #[arg(long)]
     settle_min_ms: Option<u64>,
+    /// SCHED_FIFO priority of the control loop (1-99; 0: normal
+    /// scheduling). Above pour-sim's (70), which plays the robot's clock.
+    #[arg(long, default_value_t = 80)]
+    rt_priority: i32,
+    /// Pin the control loop to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Refuse to run when the host refuses real-time priority or locked
+    /// memory (by default: one warning, then run, as libfranka's
+    /// `RealtimeConfig::Ignore`).
+    #[arg(long)]
+    require_rt: bool,
 }
 
 fn main() -> ExitCode {
@@ -49,7 +62,12 @@ fn main() -> ExitCode {
         eprintln!("rt-control: {e}");
         return ExitCode::FAILURE;
     }
-    match cycle::run(&args.instance, config) {
+    let realtime = RealtimeRequest {
+        fifo_priority: (args.rt_priority != 0).then_some(args.rt_priority),
+        cpu: args.cpu,
+        require: args.require_rt,
+    };
+    match cycle::run(&args.instance, config, &realtime) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("rt-control: {e:#}");

@@ -12,6 +12,7 @@ pub mod arm;
 pub mod frame;
 pub mod level;
 pub mod name;
+pub mod realtime;
 pub mod request;
 pub mod scale;
 pub mod schedule;
@@ -27,12 +28,12 @@ pub use request::{PourRequest, RequestKind};
 pub use scale::ScaleReading;
 pub use schedule::{Clock, Schedule, ScheduleError};
 pub use services::{Instance, ServiceError};
-pub use status::{ControllerStatus, Outcome, Stage};
+pub use status::{ControllerStatus, CycleTiming, Outcome, Stage};
 pub use validate::{InvalidSample, SequenceCheck, Validate};
 
 /// Layout version of every message in this crate. Bump it whenever a field
 /// changes so that a process built from older sources is refused, not misread.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// Nanoseconds per millisecond, for the robot clock (`*_time_ns` fields).
 pub const NS_PER_MS: u64 = 1_000_000;
@@ -59,7 +60,7 @@ mod layout_tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (64, 8)
+            (96, 8)
         );
         assert_eq!((size_of::<ArmState>(), align_of::<ArmState>()), (200, 8));
         assert_eq!((size_of::<ArmCommand>(), align_of::<ArmCommand>()), (72, 8));
@@ -69,6 +70,7 @@ mod layout_tests {
         );
         assert_eq!(size_of::<CameraFrame>(), 40 + FRAME_MAX_BYTES);
         assert_eq!(size_of::<FixedName>(), 32);
+        assert_eq!(size_of::<CycleTiming>(), 32);
         assert_eq!((size_of::<Schedule>(), align_of::<Schedule>()), (32, 8));
     }
 

@@ -177,6 +177,36 @@ pub struct ControllerStatus {
     pub flags: u32,
     /// Largest measured tilt of this pour, rad.
     pub max_tilt_rad: f32,
+    /// How the control process's cycle has kept time since it started.
+    pub timing: CycleTiming,
+}
+
+/// The control cycle's timing since the process started, kept without
+/// allocation and published with every status. Wall-clock figures of the
+/// host; all zero until the first tick.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("pour::CycleTiming")]
+pub struct CycleTiming {
+    /// From the tick's state in hand to its command sent, median, us.
+    pub compute_p50_us: f32,
+    /// ... 99th percentile, us.
+    pub compute_p99_us: f32,
+    /// ... largest, us.
+    pub compute_max_us: f32,
+    /// Between two ticks' states arriving, 99th percentile, us (1000 at
+    /// the robot's rate; lockstep runs faster).
+    pub period_p99_us: f32,
+    /// ... largest, us.
+    pub period_max_us: f32,
+    /// Age of the estimate the controller used, on the robot clock, 99th
+    /// percentile over ticks, ms (frame latency plus time since the frame).
+    pub estimate_age_p99_ms: f32,
+    /// ... largest, ms.
+    pub estimate_age_max_ms: f32,
+    /// Ticks whose command the robot did not get in time (the robot's own
+    /// count of lost commands, summed).
+    pub deadline_misses: u32,
 }
 
 impl ControllerStatus {
@@ -186,8 +216,12 @@ impl ControllerStatus {
     pub const FLAG_LEVEL_SETTLED: u32 = 1 << 0;
     /// The capacity limit cut the requested target.
     pub const FLAG_TARGET_CUT: u32 = 1 << 1;
+    /// The control thread runs under SCHED_FIFO.
+    pub const FLAG_RT_PRIORITY: u32 = 1 << 2;
+    /// The control process's memory is locked (no page faults in the cycle).
+    pub const FLAG_MEMORY_LOCKED: u32 = 1 << 3;
     /// Every flag this layout version defines.
-    pub const FLAGS_KNOWN: u32 = 0b11;
+    pub const FLAGS_KNOWN: u32 = 0b1111;
 
     /// The final level had settled when the pour finished.
     pub fn level_settled(&self) -> bool {

@@ -122,6 +122,18 @@ impl Validate for ControllerStatus {
         finite_in("estimate_age_ms", self.estimate_age_ms, 0.0, f32::MAX)?;
         finite_in("pour_time_ms", self.pour_time_ms, 0.0, f32::MAX)?;
         finite_in("max_tilt_rad", self.max_tilt_rad, -4.0, 4.0)?;
+        let t = &self.timing;
+        for (name, v) in [
+            ("timing.compute_p50_us", t.compute_p50_us),
+            ("timing.compute_p99_us", t.compute_p99_us),
+            ("timing.compute_max_us", t.compute_max_us),
+            ("timing.period_p99_us", t.period_p99_us),
+            ("timing.period_max_us", t.period_max_us),
+            ("timing.estimate_age_p99_ms", t.estimate_age_p99_ms),
+            ("timing.estimate_age_max_ms", t.estimate_age_max_ms),
+        ] {
+            finite_in(name, v, 0.0, f32::MAX)?;
+        }
         if self.flags & !ControllerStatus::FLAGS_KNOWN != 0 {
             return Err(InvalidSample::Undefined("flags"));
         }
@@ -359,6 +371,7 @@ mod tests {
             pour_time_ms: 0.0,
             flags: 0,
             max_tilt_rad: 0.0,
+            timing: crate::CycleTiming::default(),
         };
         assert_eq!(s.validate(), Err(InvalidSample::Undefined("stage")));
         assert_eq!(ControllerStatus { stage: 3, ..s }.validate(), Ok(()));

@@ -17,6 +17,7 @@ use crate::scenario::{Scenario, CHANGE_AT_MS, REMOVE_AT_MS};
 use crate::world::{World, WorldConfig};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
+use shared_types::realtime::{enter_realtime, refusal_warning, RealtimeRequest};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
 use shared_types::{
     ArmCommand, ArmState, CameraFrame, FrameHeader, Instance, ScaleReading, Schedule, Validate,
@@ -37,6 +38,9 @@ pub struct CellConfig {
     pub schedule: Schedule,
     /// Scripted changes of the scene.
     pub scenario: Scenario,
+    /// Real-time set-up of the clock's thread, asked for in real time only
+    /// (lockstep has no deadline to keep).
+    pub realtime: RealtimeRequest,
 }
 
 /// How long the peers get to connect.
@@ -85,10 +89,6 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let wake_perception = wake_perception_topic.notifier_builder().create()?;
     let wake_me = instance.wake_sim(&node)?.listener_builder().create()?;
     let schedule_out = schedule_topic.publisher_builder().create()?;
-    // Kept in the service's history: whoever connects later still reads it.
-    schedule_out
-        .send_copy(config.schedule)
-        .context("publishing the schedule")?;
     let schedule = config.schedule;
     let lockstep = schedule.lockstep();
 
@@ -137,6 +137,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
             && estimate_topic.dynamic_config().number_of_publishers() >= 1
             && wake_rt_topic.dynamic_config().number_of_listeners() >= 1
             && wake_perception_topic.dynamic_config().number_of_listeners() >= 1
+            && schedule_topic.dynamic_config().number_of_subscribers() >= 1
     };
     let deadline = Instant::now() + CONNECT_WAIT;
     while !connected() {
@@ -151,6 +152,18 @@ pub fn run(config: &CellConfig) -> Result<()> {
         }
     }
 
+    // Sent once rt-control listens, so it has the schedule before the first
+    // tick; kept in the service's history for whoever connects later.
+    schedule_out
+        .send_copy(config.schedule)
+        .context("publishing the schedule")?;
+    if !lockstep {
+        let (_, refused) = enter_realtime(&config.realtime)
+            .map_err(|e| anyhow!("real-time set-up (--require-rt): {e}"))?;
+        if let Some(line) = refusal_warning("pour-sim", &refused) {
+            eprintln!("{line}");
+        }
+    }
     let start = Instant::now();
     let mut next_frame = 0u64;
     let mut outstanding: Option<Outstanding> = None;

@@ -2,7 +2,7 @@
 
 use super::stage::StageState;
 use super::{Controller, Inputs, Outputs};
-use shared_types::{ControllerStatus, LAYOUT_VERSION, NS_PER_MS};
+use shared_types::{ControllerStatus, CycleTiming, LAYOUT_VERSION, NS_PER_MS};
 
 impl Controller {
     /// Every field of `outputs.status`: the levels are the last valid
@@ -43,6 +43,9 @@ impl Controller {
             pour_time_ms: self.pour.pour_time_ms,
             flags,
             max_tilt_rad: self.pour.max_tilt_rad as f32,
+            // The cycle's timing is the process loop's to fill: the
+            // controller has no clock of its own.
+            timing: CycleTiming::default(),
         };
     }
 }

@@ -2,6 +2,7 @@
 //! Started by `pour sim`; see `--help`.
 
 use clap::Parser;
+use shared_types::realtime::RealtimeRequest;
 use shared_types::schedule::DEFAULT_PERCEPTION_LATENCY_MS;
 use shared_types::{Clock, Schedule};
 use sim::cell::{self, CellConfig};
@@ -34,6 +35,14 @@ struct Args {
     /// Run at wall-clock rate instead of lockstep.
     #[arg(long)]
     realtime: bool,
+    /// In real time, the clock thread's SCHED_FIFO priority (1-99; 0:
+    /// normal scheduling); below rt-control's, which must answer it.
+    #[arg(long, default_value_t = 70)]
+    rt_priority: i32,
+    /// In real time, refuse to run without real-time priority and locked
+    /// memory (by default: one warning, then run).
+    #[arg(long)]
+    require_rt: bool,
     /// From a frame's exposure until its estimate is published, ms (in real
     /// time: until the frame reaches perception, whose own time adds to it).
     #[arg(long, alias = "camera-latency-ms", default_value_t = DEFAULT_PERCEPTION_LATENCY_MS)]
@@ -110,5 +119,10 @@ fn cell_config(args: Args) -> anyhow::Result<CellConfig> {
         seed: args.seed,
         schedule,
         scenario: sim::scenario::Scenario::parse(&args.scenario)?,
+        realtime: RealtimeRequest {
+            fifo_priority: (args.rt_priority != 0).then_some(args.rt_priority),
+            cpu: None,
+            require: args.require_rt,
+        },
     })
 }
