@@ -87,6 +87,9 @@ const LIP_RAD: f64 = 0.7;
 const START_LEVEL: f64 = 0.1;
 /// Target of each pour, fraction.
 const TARGET_LEVEL: f32 = 0.6;
+/// After a pour, the next request waits this many ticks for the fresh
+/// glass to be seen (the frames in flight still show the full one).
+const NEXT_POUR_AFTER_TICKS: u64 = 300;
 
 fn mono_ns() -> u64 {
     let mut ts = libc::timespec {
@@ -222,6 +225,7 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
     let mut misses = 0u64;
     let mut last_status: Option<ControllerStatus> = None;
     let mut pours_finished = 0u64;
+    let mut next_request_at: Option<u64> = None;
     let start_ns = mono_ns() + NS_PER_MS;
     for tick in 0..ticks {
         let due_ns = start_ns + tick * NS_PER_MS;
@@ -300,12 +304,15 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
                 last_status = Some(*s);
             }
         }
-        if let Some(s) =
-            last_status.filter(|s| s.request_id == request_id && s.stage() == Some(Stage::Finished))
-        {
-            let _ = s;
+        let finished = last_status
+            .is_some_and(|s| s.request_id == request_id && s.stage() == Some(Stage::Finished));
+        if finished && next_request_at.is_none() {
             pours_finished += 1;
             level = START_LEVEL;
+            next_request_at = Some(tick + NEXT_POUR_AFTER_TICKS);
+        }
+        if next_request_at.is_some_and(|t| tick >= t) {
+            next_request_at = None;
             request_id += 1;
             requests.send_copy(PourRequest::pour(request_id, TARGET_LEVEL, coke, coke))?;
         }

@@ -30,6 +30,9 @@ fn bench_rt_prints_every_figure_works() {
     assert!(number("wakeup_jitter_p99_us") <= number("wakeup_jitter_p999_us"));
     assert!(number("cycle_compute_max_us") >= number("cycle_compute_p99_us"));
     assert_eq!(number("ticks"), 2000.0);
-    assert!(number("deadline_misses") < 2000.0, "rt-control never answered: {v}");
+    assert!(
+        number("deadline_misses") < 2000.0,
+        "rt-control never answered: {v}"
+    );
     assert!(v["rt_priority_granted"].is_boolean(), "{v}");
 }
