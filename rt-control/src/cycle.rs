@@ -186,12 +186,16 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
             q_rad: q,
         };
         commands.send_copy(command).context("sending the command")?;
+        // Compute ends with the command published; the doorbell after it
+        // is the transport's (a datagram on this host, 10-20 us in a VM),
+        // measured with the round trip by `pour bench rt`.
+        let compute_ns = nanos(state_at.elapsed());
         wake_sim
             .notify_with_custom_event_id(EventId::new(wake_sim::COMMAND))
             .context("waking the robot")?;
         // Bookkeeping after the command is out: it never delays the robot.
         let period_ns = previous_state_at.map(|p| nanos(state_at.duration_since(p)));
-        stats.tick(nanos(state_at.elapsed()), period_ns);
+        stats.tick(compute_ns, period_ns);
         previous_state_at = Some(state_at);
         stats.robot_lost(state.lost_commands);
         if let Some(used) = estimate {

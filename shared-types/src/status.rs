@@ -188,7 +188,8 @@ pub struct ControllerStatus {
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("pour::CycleTiming")]
 pub struct CycleTiming {
-    /// From the tick's state in hand to its command sent, median, us.
+    /// From the tick's state in hand to its command published (before the
+    /// doorbell that wakes the robot), median, us.
     pub compute_p50_us: f32,
     /// ... 99th percentile, us.
     pub compute_p99_us: f32,
