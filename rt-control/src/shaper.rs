@@ -2,22 +2,31 @@
 //!
 //! Perception updates the goal at 30-60 Hz and the PID moves it every tick;
 //! the robot needs a setpoint every 1 ms that its own rate limiter accepts
-//! unchanged. Each tick the shaper plans, from its current position,
-//! velocity and acceleration, a fast profile to the goal (at rest) under the
-//! velocity, acceleration and jerk limits, and advances one tick along it. The profile is exact piecewise-constant jerk, so the
-//! emitted positions are samples of one C2 curve whose jerk never exceeds
-//! the limit; finite differences of such samples are weighted averages of
-//! the curve's derivatives, so they respect the same limits.
+//! unchanged. Each tick the shaper asks Ruckig (crate `rsruckig`, one DoF on
+//! the stack) for the time-optimal jerk-limited trajectory from its current
+//! position, velocity and acceleration to the goal at rest, under the
+//! velocity, acceleration and jerk limits, and advances one tick along it.
+//! Ruckig recalculates only when the goal moved; otherwise it samples the
+//! trajectory it has. Every trajectory is exact piecewise-constant jerk and
+//! starts from the state where the last one was left, so the emitted
+//! positions are samples of one C2 curve whose jerk never exceeds the limit;
+//! finite differences of such samples are weighted averages of the curve's
+//! derivatives, so they respect the same limits. When the goal lies closer
+//! than the shortest stop, the trajectory brakes as hard as it may, passes
+//! the goal, and comes back. It ends at rest on the goal (to Ruckig's
+//! precision), where the shaper lands exactly and then holds.
 //!
-//! The profile is: change velocity from `(v0, a0)` to a cruise velocity
-//! `vc` (ramp up / hold / ramp down acceleration), cruise, change velocity
-//! from `vc` to 0. `vc` is the largest speed towards the goal, within the
-//! velocity limit, whose displacement does not pass the goal; it is found by
-//! a bracketing root search (the displacement grows with `vc`), ~15 profile
-//! evaluations, ~1.5 us a tick in a release build. When the goal lies closer
-//! than the shortest stop, `vc` has the other sign: the shaper brakes as hard
-//! as it may, passes the goal, and comes back. The plan ends exactly at the
-//! goal with zero velocity and acceleration, and the shaper then holds it.
+//! Ruckig replaced a hand-written planner whose root search could pick the
+//! slower of two profiles from a moving state (BENCHMARKS.md, "Tilt shaper";
+//! the old planner is the reference in `benches/shaper/`). The shortest stop
+//! ([`TiltShaper::stopping_position_rad`], asked every tick while data is
+//! stale) stays closed-form: it is ~20x cheaper than a Ruckig calculation,
+//! and it is what the shaper falls back on should Ruckig ever refuse a
+//! calculation.
+
+use rsruckig::prelude::{
+    InputParameter, OutputParameter, Ruckig, RuckigError, RuckigErrorHandler, RuckigResult,
+};
 
 /// Velocity, acceleration and jerk limits of the shaped tilt.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,42 +39,20 @@ pub struct ShaperLimits {
     pub jerk_rad_s3: f64,
 }
 
-/// A stretch of constant jerk.
-#[derive(Debug, Clone, Copy, Default)]
-struct Piece {
-    duration_s: f64,
-    jerk_rad_s3: f64,
-}
+/// Ruckig's errors become error results, which `step` answers by braking.
+/// (Ruckig formats its message before it calls the handler, so an error
+/// allocates; none occurs with the finite, validated limits and goals the
+/// controller gives.)
+#[derive(Debug, Default, Clone)]
+struct ErrorAsResult;
 
-/// Distance to the goal a plan may miss by before the final landing on the
-/// goal absorbs it, rad: its jump, over dt^3, is far below any jerk limit.
-const ROOT_TOLERANCE_RAD: f64 = 1e-13;
-/// Bound on root-finding steps (a few suffice; bisection-safe regardless).
-const MAX_ROOT_STEPS: usize = 100;
-
-/// The most pieces a plan has: 3 velocity change, 1 cruise, 3 stop.
-const MAX_PIECES: usize = 7;
-
-/// A profile to the goal, as pieces of constant jerk (fixed size).
-#[derive(Debug, Clone, Copy, Default)]
-struct Plan {
-    pieces: [Piece; MAX_PIECES],
-    len: usize,
-}
-
-impl Plan {
-    fn push(&mut self, duration_s: f64, jerk_rad_s3: f64) {
-        if duration_s > 0.0 && self.len < MAX_PIECES {
-            self.pieces[self.len] = Piece {
-                duration_s,
-                jerk_rad_s3,
-            };
-            self.len += 1;
-        }
+impl RuckigErrorHandler for ErrorAsResult {
+    fn handle_validation_error(_message: &str) -> Result<(), RuckigError> {
+        Ok(())
     }
 
-    fn pieces(&self) -> &[Piece] {
-        &self.pieces[..self.len]
+    fn handle_calculator_error(_message: &str) -> Result<(), RuckigError> {
+        Ok(())
     }
 }
 
@@ -78,6 +65,14 @@ struct Motion {
 }
 
 impl Motion {
+    const fn at_rest(pos: f64) -> Motion {
+        Motion {
+            pos,
+            vel: 0.0,
+            acc: 0.0,
+        }
+    }
+
     /// The motion after `t` seconds at constant `jerk`.
     fn advance(self, t: f64, jerk: f64) -> Motion {
         Motion {
@@ -86,13 +81,11 @@ impl Motion {
             acc: self.acc + t * jerk,
         }
     }
-
-    fn follow(self, pieces: &[Piece]) -> Motion {
-        pieces
-            .iter()
-            .fold(self, |m, p| m.advance(p.duration_s, p.jerk_rad_s3))
-    }
 }
+
+/// The shortest stop: at most three stretches of constant jerk, as
+/// `(duration_s, jerk_rad_s3)`.
+type Stop = [(f64, f64); 3];
 
 /// Jerk-limited setpoint shaper for the can's tilt.
 #[derive(Debug, Clone)]
@@ -101,22 +94,29 @@ pub struct TiltShaper {
     dt_s: f64,
     goal_rad: f64,
     motion: Motion,
+    otg: Ruckig<1, ErrorAsResult>,
+    input: InputParameter<1>,
+    output: OutputParameter<1>,
 }
 
 impl TiltShaper {
     /// A shaper at rest at 0 rad, stepping `dt_s` seconds per [`TiltShaper::step`].
     /// The limits and `dt_s` must be positive and finite (the controller's
-    /// configuration validation ensures it).
+    /// configuration validation ensures it). Everything Ruckig needs is
+    /// allocated here.
     pub fn new(limits: ShaperLimits, dt_s: f64) -> TiltShaper {
+        let mut input = InputParameter::new(None);
+        input.max_velocity[0] = limits.velocity_rad_s;
+        input.max_acceleration[0] = limits.acceleration_rad_s2;
+        input.max_jerk[0] = limits.jerk_rad_s3;
         TiltShaper {
             limits,
             dt_s,
             goal_rad: 0.0,
-            motion: Motion {
-                pos: 0.0,
-                vel: 0.0,
-                acc: 0.0,
-            },
+            motion: Motion::at_rest(0.0),
+            otg: Ruckig::new(None, dt_s),
+            input,
+            output: OutputParameter::new(None),
         }
     }
 
@@ -124,11 +124,9 @@ impl TiltShaper {
     /// motion starts where the robot is).
     pub fn reset(&mut self, position_rad: f64) {
         self.goal_rad = position_rad;
-        self.motion = Motion {
-            pos: position_rad,
-            vel: 0.0,
-            acc: 0.0,
-        };
+        self.motion = Motion::at_rest(position_rad);
+        // The trajectory Ruckig holds belongs to the old motion.
+        self.otg.reset();
     }
 
     /// Sets the goal that the next steps head for, rad.
@@ -141,28 +139,29 @@ impl TiltShaper {
         if self.is_settled() {
             return self.motion.pos;
         }
-        let plan = self.plan();
-        let mut left_s = self.dt_s;
-        let mut m = self.motion;
-        for piece in plan.pieces() {
-            let t = piece.duration_s.min(left_s);
-            m = m.advance(t, piece.jerk_rad_s3);
-            left_s -= t;
-            if left_s <= 0.0 {
-                break;
+        if !self.goal_rad.is_finite() {
+            self.brake_one_tick();
+            return self.motion.pos;
+        }
+        self.input.current_position[0] = self.motion.pos;
+        self.input.current_velocity[0] = self.motion.vel;
+        self.input.current_acceleration[0] = self.motion.acc;
+        self.input.target_position[0] = self.goal_rad;
+        match self.otg.update(&self.input, &mut self.output) {
+            Ok(RuckigResult::Working) => {
+                self.motion = Motion {
+                    pos: self.output.new_position[0],
+                    vel: self.output.new_velocity[0],
+                    acc: self.output.new_acceleration[0],
+                };
             }
+            // The trajectory ended inside this tick, at rest on the goal up
+            // to Ruckig's precision: land there exactly.
+            Ok(RuckigResult::Finished) => self.motion = Motion::at_rest(self.goal_rad),
+            // Not expected (see `ErrorAsResult`); stopping is always allowed.
+            _ => self.brake_one_tick(),
         }
-        if left_s > 0.0 {
-            // The plan ended inside this tick: it ends at rest on the goal,
-            // up to rounding, so land there exactly.
-            m = Motion {
-                pos: self.goal_rad,
-                vel: 0.0,
-                acc: 0.0,
-            };
-        }
-        self.motion = m;
-        m.pos
+        self.motion.pos
     }
 
     /// The goal, rad.
@@ -192,111 +191,59 @@ impl TiltShaper {
 
     /// At rest exactly on the goal.
     pub fn is_settled(&self) -> bool {
-        self.motion.pos == self.goal_rad && self.motion.vel == 0.0 && self.motion.acc == 0.0
+        self.motion == Motion::at_rest(self.goal_rad)
     }
 
     /// Where the shaper comes to rest if told to stop now (the shortest
     /// jerk-limited stop), rad. A goal set here stops the can without
     /// reversing it.
     pub fn stopping_position_rad(&self) -> f64 {
-        let mut plan = Plan::default();
-        self.velocity_change(self.motion.vel, self.motion.acc, 0.0, &mut plan);
-        self.motion.follow(plan.pieces()).pos
+        self.stop()
+            .iter()
+            .fold(self.motion, |m, &(t, j)| m.advance(t, j))
+            .pos
     }
 
-    /// Appends the shortest pieces that take `(v0, a0)` to `(v1, 0)`:
-    /// acceleration ramps towards a peak at the jerk limit, holds at most
-    /// the acceleration limit, and ramps back to zero.
-    fn velocity_change(&self, v0: f64, a0: f64, v1: f64, plan: &mut Plan) {
+    /// One tick along the shortest stop, at rest where it ends.
+    fn brake_one_tick(&mut self) {
+        let mut left_s = self.dt_s;
+        let mut m = self.motion;
+        for (duration_s, jerk) in self.stop() {
+            let t = duration_s.min(left_s);
+            m = m.advance(t, jerk);
+            left_s -= t;
+        }
+        self.motion = if left_s > 0.0 {
+            Motion::at_rest(m.pos)
+        } else {
+            m
+        };
+    }
+
+    /// The shortest stretches that take `(vel, acc)` to rest: acceleration
+    /// ramps at the jerk limit towards a peak against the motion, holds at
+    /// most the acceleration limit, and ramps back to zero.
+    fn stop(&self) -> Stop {
         let j = self.limits.jerk_rad_s3;
         let a_max = self.limits.acceleration_rad_s2;
+        let Motion { vel, acc, .. } = self.motion;
         // Velocity reached by ramping the acceleration to zero at once.
-        let v_ramp = v0 + a0 * a0.abs() / (2.0 * j);
-        let s = if v1 >= v_ramp { 1.0 } else { -1.0 };
+        let v_ramp = vel + acc * acc.abs() / (2.0 * j);
+        let s = if v_ramp <= 0.0 { 1.0 } else { -1.0 };
         // Work in the mirrored frame where the change is upwards.
-        let (v0m, a0m, v1m) = (s * v0, s * a0, s * v1);
-        let dv = v1m - v0m;
+        let (v0m, a0m) = (s * vel, s * acc);
+        let dv = -v0m;
         let dv_at_limit = (2.0 * a_max * a_max - a0m * a0m) / (2.0 * j);
         let (a_peak, hold_s) = if dv >= dv_at_limit {
             (a_max, (dv - dv_at_limit) / a_max)
         } else {
             (((2.0 * j * dv + a0m * a0m) / 2.0).max(0.0).sqrt(), 0.0)
         };
-        plan.push(((a_peak - a0m) / j).max(0.0), s * j);
-        plan.push(hold_s, 0.0);
-        plan.push(a_peak / j, -s * j);
-    }
-
-    /// The profile through cruise velocity `vc` (no cruise), and the goal
-    /// minus where it ends.
-    fn profile(&self, vc: f64) -> (Plan, f64) {
-        let mut plan = Plan::default();
-        let m = self.motion;
-        self.velocity_change(m.vel, m.acc, vc, &mut plan);
-        self.velocity_change(vc, 0.0, 0.0, &mut plan);
-        let end = m.follow(plan.pieces());
-        (plan, self.goal_rad - end.pos)
-    }
-
-    /// The profile to the goal: the fastest cruise velocity that ends on it.
-    fn plan(&self) -> Plan {
-        let v_max = self.limits.velocity_rad_s;
-        let rest_up = self.profile(v_max).1;
-        if rest_up >= 0.0 {
-            return self.with_cruise(v_max, rest_up);
-        }
-        let rest_down = self.profile(-v_max).1;
-        if rest_down <= 0.0 {
-            return self.with_cruise(-v_max, rest_down);
-        }
-        // rest(vc) falls from > 0 at -v_max to < 0 at +v_max. Find its root
-        // by the Illinois method: a secant step that always keeps the root
-        // bracketed, and converges in a few steps on this smooth function.
-        let (mut lo, mut r_lo, mut hi, mut r_hi) = (-v_max, rest_down, v_max, rest_up);
-        let mut vc = 0.0;
-        let mut kept_side = 0i8;
-        for _ in 0..MAX_ROOT_STEPS {
-            vc = (lo * r_hi - hi * r_lo) / (r_hi - r_lo);
-            if !(vc > lo && vc < hi) {
-                vc = 0.5 * (lo + hi);
-            }
-            let r = self.profile(vc).1;
-            if r.abs() <= ROOT_TOLERANCE_RAD || hi - lo <= f64::EPSILON * v_max {
-                break;
-            }
-            if r > 0.0 {
-                (lo, r_lo) = (vc, r);
-                if kept_side == 1 {
-                    r_hi *= 0.5;
-                }
-                kept_side = 1;
-            } else {
-                (hi, r_hi) = (vc, r);
-                if kept_side == -1 {
-                    r_lo *= 0.5;
-                }
-                kept_side = -1;
-            }
-        }
-        let (plan, rest) = self.profile(vc);
-        // What the root search left over is absorbed by a short cruise when
-        // its sign allows (a long one at a crawl would never end); otherwise
-        // the landing on the goal takes it.
-        if vc != 0.0 && rest / vc > 0.0 && rest / vc <= self.dt_s {
-            self.with_cruise(vc, rest)
-        } else {
-            plan
-        }
-    }
-
-    /// The profile through `vc` with a cruise covering `distance`.
-    fn with_cruise(&self, vc: f64, distance: f64) -> Plan {
-        let mut plan = Plan::default();
-        let m = self.motion;
-        self.velocity_change(m.vel, m.acc, vc, &mut plan);
-        plan.push(distance / vc, 0.0);
-        self.velocity_change(vc, 0.0, 0.0, &mut plan);
-        plan
+        [
+            (((a_peak - a0m) / j).max(0.0), s * j),
+            (hold_s, 0.0),
+            (a_peak / j, -s * j),
+        ]
     }
 }
 
@@ -344,5 +291,49 @@ mod tests {
             last = p;
         }
         assert!(s.is_settled());
+    }
+
+    #[test]
+    fn shaper_stopping_position_while_accelerating_works() {
+        // Stopped during the first acceleration ramp and while the
+        // acceleration is held: the closed form and Ruckig's own
+        // trajectory to that goal agree, with no reversal.
+        for ticks in [10, 100] {
+            let mut s = TiltShaper::new(LIMITS, 1e-3);
+            s.reset(0.0);
+            s.set_goal(2.0);
+            for _ in 0..ticks {
+                s.step();
+            }
+            assert!(s.acceleration_rad_s2() > 0.0);
+            let stop = s.stopping_position_rad();
+            s.set_goal(stop);
+            let mut last = s.position_rad();
+            for _ in 0..1000 {
+                let p = s.step();
+                assert!(p >= last - 1e-9 && p <= stop + 1e-9, "{p} {stop}");
+                last = p;
+            }
+            assert!(s.is_settled());
+        }
+    }
+
+    #[test]
+    fn shaper_brake_reaches_rest_works() {
+        // The fallback (a non-finite goal here) stops within limits.
+        let mut s = TiltShaper::new(LIMITS, 1e-3);
+        s.reset(0.0);
+        s.set_goal(2.0);
+        for _ in 0..300 {
+            s.step();
+        }
+        let stop = s.stopping_position_rad();
+        s.set_goal(f64::NAN);
+        for _ in 0..1000 {
+            s.step();
+        }
+        assert_eq!(s.velocity_rad_s(), 0.0);
+        assert_eq!(s.acceleration_rad_s2(), 0.0);
+        assert!((s.position_rad() - stop).abs() < 1e-9);
     }
 }
