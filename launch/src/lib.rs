@@ -10,6 +10,7 @@
 //! scale service (a sim-only referee) feeds the report alone.
 
 pub mod bench;
+pub mod bench_ipc;
 pub mod report;
 pub mod sim_pour;
 pub mod supervisor;

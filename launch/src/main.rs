@@ -28,6 +28,29 @@ enum BenchCommand {
     /// after another; prints a Markdown table of level errors and pour
     /// times, and the run speed against real time.
     Pours(PoursArgs),
+    /// One-way latency between two processes: a LevelEstimate and a
+    /// 640x480 camera frame over iceoryx2 against a Unix socket, blocking
+    /// and polling, in the same run.
+    Ipc(IpcArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct IpcArgs {
+    /// Counted samples per path (after a warm-up).
+    #[arg(long, default_value_t = launch::bench_ipc::DEFAULT_SAMPLES)]
+    samples: usize,
+    /// Estimates a second on each path (the paths take turns).
+    #[arg(long, default_value_t = launch::bench_ipc::DEFAULT_RATE_HZ)]
+    rate_hz: f64,
+    /// Frames a second on each path (the paths take turns).
+    #[arg(long, default_value_t = launch::bench_ipc::DEFAULT_FRAME_RATE_HZ)]
+    frame_rate_hz: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Run as the sender of the `pour bench ipc` with this process id.
+    #[arg(long, hide = true)]
+    peer_of: Option<u32>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -113,6 +136,15 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Sim(args) => sim(args),
         Command::Bench(BenchCommand::Pours(args)) => bench_pours(args),
+        Command::Bench(BenchCommand::Ipc(args)) => launch::bench_ipc::cli(
+            launch::bench_ipc::Config {
+                samples: args.samples,
+                rate_hz: args.rate_hz,
+                frame_rate_hz: args.frame_rate_hz,
+            },
+            args.json,
+            args.peer_of,
+        ),
     }
 }
 
