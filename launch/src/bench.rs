@@ -80,6 +80,7 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     scenario: "plain".into(),
                     wait_for_glass_s: 10.0,
                     require_rt: false,
+                    hog: false,
                 };
                 let summary = sim_pour::run(&request)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));

@@ -155,6 +155,10 @@ struct SimArgs {
     /// they warn once and run.
     #[arg(long)]
     require_rt: bool,
+    /// Run a CPU-hogging process on every core for the whole run (a
+    /// stress test of the real-time set-up, with --realtime).
+    #[arg(long)]
+    hog: bool,
     /// Show what the simulator's data files offer (drinks, containers,
     /// cameras, scenarios) and exit.
     #[arg(long)]
@@ -260,6 +264,7 @@ fn sim(args: SimArgs) -> ExitCode {
         scenario: args.scenario,
         wait_for_glass_s: args.wait_for_glass_s,
         require_rt: args.require_rt,
+        hog: args.hog,
     };
     match sim_pour::run(&request) {
         Ok(summary) => {

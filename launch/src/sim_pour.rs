@@ -50,6 +50,8 @@ pub struct SimPour {
     pub wait_for_glass_s: f64,
     /// Refuse to run without real-time priority and locked memory.
     pub require_rt: bool,
+    /// A CPU-hogging process on every core for the whole run.
+    pub hog: bool,
 }
 
 /// How long the children get to connect to each other, wall time.
@@ -199,6 +201,12 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         ]);
     }
     cell.spawn("rt-control", &control_bin, &control_args)?;
+    if p.hog {
+        let pour_bin = sibling(&dir, "pour")?;
+        for _ in 0..std::thread::available_parallelism().map_or(2, |n| n.get()) {
+            cell.spawn("hog", &pour_bin, &["bench".into(), "hog".into()])?;
+        }
+    }
     // Perception measures with the focal length each frame reports, as a
     // RealSense reports its intrinsics; nothing else about the scene.
     cell.spawn("perception", &perception_bin, &common)?;
