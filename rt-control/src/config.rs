@@ -9,6 +9,7 @@ use crate::joint::{
     Q7_ACCELERATION_LIMIT_RAD_S2, Q7_JERK_LIMIT_RAD_S3, Q7_MAX_RAD, Q7_VELOCITY_LIMIT_RAD_S,
     UPRIGHT_Q7_RAD,
 };
+use crate::level_estimator::EstimatorConfig;
 use crate::shaper::ShaperLimits;
 use serde::{Deserialize, Serialize};
 
@@ -55,7 +56,7 @@ pub struct ControllerConfig {
     /// Stop when the predicted level plus rate * this reaches the target, ms
     /// (150 ms: a can's flow stops within a few degrees of the return, about
     /// 0.1 s at the shaper's limits, and liquid in flight from lip to cup
-    /// lands ~0.15 s after the stop, while the level filter's rate lags the
+    /// lands ~0.15 s after the stop, while the level's rate lags the
     /// falling flow at the end; measured on pour-sim, see BENCHMARKS.md; the
     /// perception latency is already undone by predicting the level at the
     /// present tick).
@@ -151,8 +152,26 @@ pub struct ControllerConfig {
     pub filter_window_ms: u64,
     /// Period of the status message, ms of robot time (10: 100 Hz).
     pub status_period_ms: u64,
-    /// The source can, for the poured-volume estimate.
+    /// Which levels the pour law and the end checks act on (both are kept
+    /// up to date every tick; see `LevelSource`).
+    pub level_source: LevelSource,
+    /// The level estimator's figures (`[estimator]`).
+    pub estimator: EstimatorConfig,
+    /// The source can, for the poured-volume estimate and the estimator's
+    /// expected flow.
     pub can: CanModel,
+}
+
+/// Where the controller's levels between frames come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LevelSource {
+    /// The Kalman filter with the can model's flow as input, fused at each
+    /// frame's capture time (`level_estimator`).
+    Estimator,
+    /// The least-squares line over the last `filter_window_ms` of frames,
+    /// extrapolated (`level_filter`).
+    Fit,
 }
 
 impl Default for ControllerConfig {
@@ -191,6 +210,8 @@ impl Default for ControllerConfig {
             jerk_limit_rad_s3: 300.0,
             filter_window_ms: 300,
             status_period_ms: 10,
+            level_source: LevelSource::Estimator,
+            estimator: EstimatorConfig::default(),
             can: CanModel::SODA_355_ML,
         }
     }
@@ -390,6 +411,32 @@ impl ControllerConfig {
         )?;
         check_ms("filter_window_ms", self.filter_window_ms, 20, 1000)?;
         check_ms("status_period_ms", self.status_period_ms, 1, 1000)?;
+        let e = &self.estimator;
+        check_ms("estimator.drain_time_ms", e.drain_time_ms, 50, 20_000)?;
+        // The fall and the deadline must fit in the estimator's history.
+        check_ms("estimator.fall_time_ms", e.fall_time_ms, 0, 300)?;
+        check("estimator.liquid_noise", e.liquid_noise, 1e-5, 0.1)?;
+        check("estimator.foam_noise", e.foam_noise, 1e-5, 0.1)?;
+        check(
+            "estimator.liquid_rate_noise",
+            e.liquid_rate_noise,
+            1e-5,
+            1.0,
+        )?;
+        check("estimator.foam_rate_noise", e.foam_rate_noise, 1e-5, 1.0)?;
+        check(
+            "estimator.liquid_rate_noise_still",
+            e.liquid_rate_noise_still,
+            1e-5,
+            1.0,
+        )?;
+        check(
+            "estimator.foam_rate_noise_still",
+            e.foam_rate_noise_still,
+            1e-5,
+            1.0,
+        )?;
+        check_ms("estimator.gain_memory_ms", e.gain_memory_ms, 100, 60_000)?;
         check("can.radius_mm", self.can.radius_mm, 10.0, 100.0)?;
         check("can.height_mm", self.can.height_mm, 20.0, 400.0)?;
         check("can.fill_ml", self.can.fill_ml, 0.0, self.can.capacity_ml())
@@ -530,6 +577,40 @@ mod tests {
             }
         ));
         assert!(error.to_string().contains("settle_min_ms"), "{error}");
+    }
+
+    #[test]
+    fn config_level_source_and_estimator_keys_toml_works() {
+        let d = ControllerConfig::default();
+        assert_eq!(d.level_source, LevelSource::Estimator);
+        let c = ControllerConfig::from_toml_str(
+            "level_source = \"fit\"\n[estimator]\nfall_time_ms = 120\nliquid_noise = 0.002\n",
+        )
+        .unwrap();
+        assert_eq!(c.level_source, LevelSource::Fit);
+        assert_eq!(c.estimator.fall_time_ms, 120);
+        assert_eq!(c.estimator.liquid_noise, 0.002);
+        assert_eq!(c.estimator.drain_time_ms, d.estimator.drain_time_ms);
+    }
+
+    #[test]
+    fn config_estimator_out_of_range_fails() {
+        for (text, bad_key) in [
+            ("[estimator]\nfall_time_ms = 400", "estimator.fall_time_ms"),
+            ("[estimator]\nliquid_noise = 0.0", "estimator.liquid_noise"),
+            ("[estimator]\ndrain_time_ms = 10", "estimator.drain_time_ms"),
+        ] {
+            match ControllerConfig::from_toml_str(text) {
+                Err(LoadError::Invalid(ConfigError::OutOfRange { key, .. })) => {
+                    assert_eq!(key, bad_key, "{text}")
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        assert!(matches!(
+            ControllerConfig::from_toml_str("level_source = \"guess\""),
+            Err(LoadError::Parse(_))
+        ));
     }
 
     #[test]

@@ -14,9 +14,11 @@
 //! - `InitialPour`: shaped move to `initial_tilt_rad`, past the dead zone;
 //!   `Pouring` once the shaper has settled there.
 //! - `Pouring`: the pour law ([`crate::pour_law`]), a PID on
-//!   `e = target - predicted level` in cascade form: `e` asks for a bounded
-//!   level rate and the tilt goal moves until the measured rate matches,
-//!   within `[pour_min_tilt, max_tilt]`; it holds on stale data.
+//!   `e = target - predicted level` in cascade form (the level predicted
+//!   at the present tick by `level_source`: the [`crate::level_estimator`]
+//!   by default, or the least-squares fit): `e` asks for a bounded level
+//!   rate and the tilt goal moves until the measured rate matches, within
+//!   `[pour_min_tilt, max_tilt]`; it holds on stale data.
 //! - `HoldForFoam`: entered from `InitialPour` or `Pouring` when the foam
 //!   top reaches the hold level (the target plus `foam_headroom`, at most
 //!   where foam nears the capacity; the paper's rule, the target itself,
@@ -93,6 +95,7 @@ mod upright;
 
 use crate::can_model::CanModel;
 use crate::config::{ConfigError, ControllerConfig};
+use crate::level_estimator::{LevelEstimator, LevelNow};
 use crate::level_filter::LevelFit;
 use crate::pour_law::PourLaw;
 use crate::shaper::TiltShaper;
@@ -117,8 +120,8 @@ const UPRIGHT_RAD: f64 = 0.0;
 /// A level rate below this (fraction/s) is a stopped rise: perception's
 /// noise on a still level, not liquid arriving.
 const STOPPED_RISE_RATE_PER_S: f64 = 0.002;
-/// Estimates the level fit must hold before it may end a pour or call a
-/// level settled.
+/// Frames the levels must rest on (since the start or a perception
+/// restart) before they may end a pour or call a level settled.
 const MIN_SAMPLES_TO_STOP: usize = 3;
 
 /// What the controller reads at one tick.
@@ -195,7 +198,7 @@ pub struct Controller {
     config: ControllerConfig,
     can: CanModel,
     shaper: TiltShaper,
-    /// What perception has shown, and the level filter.
+    /// What perception has shown, the level estimator and the level filter.
     frames: Frames,
     motion: Motion,
     state: StageState,
@@ -216,7 +219,7 @@ impl Controller {
             config,
             can: config.can,
             shaper: TiltShaper::new(config.shaper_limits(), TICK_S),
-            frames: Frames::new(config.filter_window_ms),
+            frames: Frames::new(&config),
             motion: Motion::FirstTick,
             state: StageState::Idle,
             pour: Pour::new(0),
@@ -261,6 +264,17 @@ impl Controller {
         self.frames.fit()
     }
 
+    /// The level estimator (kept up to date whatever the level source).
+    pub fn level_estimator(&self) -> &LevelEstimator {
+        self.frames.estimator()
+    }
+
+    /// The levels the controller acts on at `now_ns` (its `level_source`);
+    /// `None` before the first valid frame.
+    pub fn levels(&self, now_ns: u64) -> Option<LevelNow> {
+        self.frames.level(now_ns)
+    }
+
     /// One robot tick: reads `inputs`, writes every field of `outputs`.
     pub fn step(&mut self, inputs: &Inputs, outputs: &mut Outputs) {
         let now = inputs.time_ns;
@@ -273,6 +287,9 @@ impl Controller {
         }
         let dt_s = (now.saturating_sub(self.last_time_ns) as f64 * 1e-9).min(MAX_STEP_S);
         self.last_time_ns = now;
+        // The shaper's position is the setpoint commanded at the last tick:
+        // the tilt the can has been brought to since.
+        self.frames.tick(now, self.shaper.position_rad());
 
         if let Some(estimate) = inputs.estimate {
             self.frames.ingest(&estimate);
@@ -381,6 +398,7 @@ impl Controller {
             }
             Some(RequestKind::Pour) if self.state.takes_request() => {
                 self.pour = Pour::new(request.request_id);
+                self.frames.new_pour();
                 let target = f64::from(request.target_level);
                 if !(target > 0.0 && target <= 1.0) {
                     self.end_pour(Outcome::InvalidRequest);

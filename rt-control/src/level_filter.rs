@@ -10,6 +10,7 @@
 //! Levels are fractions of the container height, rates fractions per
 //! second; nothing here knows millilitres.
 
+use crate::level_estimator::LevelNow;
 use shared_types::NS_PER_MS;
 
 /// Estimates the ring holds: a 0.3 s window at 60 Hz needs 18, a 1 s
@@ -55,6 +56,19 @@ impl LevelFit {
     pub fn foam_top_at(&self, now_ns: u64) -> f64 {
         let foam = self.foam_top_level + self.foam_rate_per_s.max(0.0) * self.age_s(now_ns);
         foam.max(self.liquid_at(now_ns))
+    }
+
+    /// The levels at `now_ns` as the controller acts on them.
+    pub fn now(&self, now_ns: u64) -> LevelNow {
+        LevelNow {
+            capture_time_ns: self.capture_time_ns,
+            liquid_level: self.liquid_at(now_ns),
+            foam_top_level: self.foam_top_at(now_ns),
+            rate_per_s: self.rate_per_s,
+            foam_rate_per_s: self.foam_rate_per_s,
+            liquid_at_capture: self.liquid_level,
+            samples: self.samples,
+        }
     }
 
     fn age_s(&self, now_ns: u64) -> f64 {

@@ -10,7 +10,7 @@ use rt_control::{
     q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs, PendingEstimates,
 };
 use shared_types::schedule::{DEFAULT_PERCEPTION_LATENCY_MS, MAX_POUR_SIM_S};
-use shared_types::{Clock, FixedName, PourRequest, Schedule, Stage};
+use shared_types::{Clock, FixedName, LevelEstimate, PourRequest, Schedule, Stage};
 use sim::arm::{Arm, POUR_JOINT};
 use sim::container::Container;
 use sim::drink::Drink;
@@ -48,6 +48,23 @@ pub struct TwinRun {
 /// Ticks between two trace samples (100 ms).
 const TRACE_EVERY_TICKS: u64 = 100;
 
+/// What an observer of [`run_observed`] sees at every tick, right after the
+/// controller's step and before the world moves on: the controller's view
+/// and the simulator's truth at the same instant.
+pub struct TickView<'a> {
+    /// Robot clock, ns.
+    pub time_ns: u64,
+    /// The estimate the controller was given at this tick (the newest
+    /// usable one).
+    pub estimate: Option<LevelEstimate>,
+    /// The controller after its step.
+    pub controller: &'a Controller,
+    /// What it wrote.
+    pub outputs: &'a Outputs,
+    /// The simulated world at `time_ns` (truth).
+    pub world: &'a World,
+}
+
 /// Runs one pour in-process, until the controller finishes or the
 /// launcher's sim-time limit.
 #[allow(clippy::too_many_arguments)]
@@ -59,6 +76,30 @@ pub fn run(
     seed: u64,
     perturb: u64,
     config: ControllerConfig,
+) -> TwinRun {
+    run_observed(
+        drink,
+        container,
+        camera,
+        target,
+        seed,
+        perturb,
+        config,
+        |_| {},
+    )
+}
+
+/// [`run`], showing every tick to `observe`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_observed(
+    drink: &str,
+    container: &str,
+    camera: &CameraConfig,
+    target: f64,
+    seed: u64,
+    perturb: u64,
+    config: ControllerConfig,
+    mut observe: impl FnMut(&TickView),
 ) -> TwinRun {
     let drink = Drink::load(drink).expect("drink");
     let container = Container::load(container).expect("container");
@@ -118,6 +159,13 @@ pub fn run(
                 latest.map(|e| (e.frame_seq, e.liquid_level))
             );
         }
+        observe(&TickView {
+            time_ns,
+            estimate: latest,
+            controller: &controller,
+            outputs: &outputs,
+            world: &world,
+        });
         arm.command(q7_from_tilt(outputs.tilt_cmd_rad));
         world.step(1e-3, arm.tilt_rad());
         if tick >= schedule.frame_tick(next_frame) {

@@ -5,7 +5,7 @@
 
 use super::stage::StageState;
 use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S};
-use crate::level_filter::LevelFit;
+use crate::level_estimator::LevelNow;
 use shared_types::{Outcome, NS_PER_MS};
 
 /// Within this of the largest tilt counts as "at the largest tilt", rad
@@ -15,7 +15,8 @@ const AT_MAX_TILT_RAD: f64 = 0.017_453_292_519_943_295;
 /// The levels at this tick, as the pouring stages decide on them.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct LevelView {
-    pub fit: LevelFit,
+    /// The levels from the level source, at this tick.
+    pub level: LevelNow,
     /// The newest valid estimate is fresh: the tilt may rise on it.
     pub fresh: bool,
     /// Liquid level predicted at this tick, fraction of container height.
@@ -45,7 +46,8 @@ impl Controller {
             self.end_pour(Outcome::ContainerLost);
             return None;
         }
-        let (Some(age_ns), Some(fit)) = (self.frames.valid_age_ns(now), self.frames.fit()) else {
+        let (Some(age_ns), Some(level)) = (self.frames.valid_age_ns(now), self.frames.level(now))
+        else {
             self.end_pour(Outcome::PerceptionTimeout);
             return None;
         };
@@ -53,16 +55,16 @@ impl Controller {
             self.end_pour(Outcome::PerceptionTimeout);
             return None;
         }
-        let liquid = fit.liquid_at(now);
-        let foam = fit.foam_top_at(now);
+        let liquid = level.liquid_level;
+        let foam = level.foam_top_level;
         let head_seen = foam - liquid > c.head_seen || self.frames.thin_head_seen();
         // Even a low head can bias the liquid read under it (the read then
         // sinks as the head does): the wait ends when the head is all but
         // gone and the liquid's read has stopped moving.
         let foam_gone =
-            foam - liquid <= 0.25 * c.head_seen && fit.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S;
+            foam - liquid <= 0.25 * c.head_seen && level.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S;
         Some(LevelView {
-            fit,
+            level,
             fresh: self.frames.fresh(now, c.estimate_fresh_ms),
             liquid,
             foam,
@@ -79,7 +81,7 @@ impl Controller {
         if let Some(goal) = self.at_target(view, now) {
             return Some(goal);
         }
-        if self.can_empty(now, view.fit.liquid_level) {
+        if self.can_empty(now, view.level.liquid_at_capture) {
             return Some(self.end_pour(Outcome::CanEmpty));
         }
         None
@@ -90,9 +92,11 @@ impl Controller {
     fn at_target(&mut self, view: &LevelView, now: u64) -> Option<f64> {
         let c = self.config;
         let lookahead_s = c.stop_lookahead_ms as f64 * 1e-3;
-        // A fit of one or two frames (just after a restart) does not end a pour.
-        let reached = view.fit.samples >= MIN_SAMPLES_TO_STOP
-            && view.settled + view.fit.rate_per_s.max(0.0) * lookahead_s >= self.pour.target_level;
+        // Levels on one or two frames (just after a restart) do not end a
+        // pour.
+        let reached = view.level.samples >= MIN_SAMPLES_TO_STOP
+            && view.settled + view.level.rate_per_s.max(0.0) * lookahead_s
+                >= self.pour.target_level;
         if !reached {
             return None;
         }

@@ -1,8 +1,11 @@
 //! `Frames`: what perception has shown so far. Takes each new estimate in
 //! once, keeps the newest frame's kind and the runs of frames without a
 //! container or with an opaque one, and feeds valid levels to the
-//! [`LevelFilter`].
+//! [`LevelEstimator`] and the [`LevelFilter`]; the controller acts on the
+//! one its `level_source` names.
 
+use crate::config::{ControllerConfig, LevelSource};
+use crate::level_estimator::{LevelEstimator, LevelNow};
 use crate::level_filter::{LevelFilter, LevelFit};
 use shared_types::{LevelEstimate, NS_PER_MS};
 
@@ -21,11 +24,13 @@ pub(super) enum FrameKind {
 
 #[derive(Debug, Clone)]
 pub(super) struct Frames {
+    source: LevelSource,
+    estimator: LevelEstimator,
     filter: LevelFilter,
     newest_seq: Option<u64>,
     newest_capture_ns: Option<u64>,
     newest_kind: FrameKind,
-    /// The newest estimate the filter took.
+    /// The newest estimate the level source took.
     last_valid: Option<LevelEstimate>,
     /// Capture time of the first frame of the current run without container.
     absent_since_ns: Option<u64>,
@@ -34,10 +39,12 @@ pub(super) struct Frames {
 }
 
 impl Frames {
-    /// Nothing seen yet; the filter fits over `filter_window_ms`.
-    pub fn new(filter_window_ms: u64) -> Frames {
+    /// Nothing seen yet.
+    pub fn new(config: &ControllerConfig) -> Frames {
         Frames {
-            filter: LevelFilter::new(filter_window_ms),
+            source: config.level_source,
+            estimator: LevelEstimator::new(config.estimator, config.can),
+            filter: LevelFilter::new(config.filter_window_ms),
             newest_seq: None,
             newest_capture_ns: None,
             newest_kind: FrameKind::None,
@@ -47,10 +54,21 @@ impl Frames {
         }
     }
 
+    /// The present tick, with the can commanded to `tilt_cmd_rad` since the
+    /// last one: the estimator predicts its levels to it.
+    pub fn tick(&mut self, now: u64, tilt_cmd_rad: f64) {
+        self.estimator.tick(now, tilt_cmd_rad);
+    }
+
+    /// A new pour: the estimator's can model starts full.
+    pub fn new_pour(&mut self) {
+        self.estimator.new_pour();
+    }
+
     /// Takes a frame in if it is new (a higher `frame_seq`); valid levels go
-    /// to the filter. A lower `frame_seq` captured after the newest frame is
-    /// a restarted perception: the filter starts again from it, so a
-    /// perception restart never blocks the controller.
+    /// to the estimator and the filter. A lower `frame_seq` captured after
+    /// the newest frame is a restarted perception: both start again from
+    /// it, so a perception restart never blocks the controller.
     pub fn ingest(&mut self, e: &LevelEstimate) {
         let restarted = self.newest_seq.is_some_and(|seq| e.frame_seq < seq)
             && self
@@ -58,6 +76,7 @@ impl Frames {
                 .is_some_and(|c| e.capture_time_ns > c);
         if restarted {
             self.filter.clear();
+            self.estimator.clear();
         } else if self.newest_seq.is_some_and(|seq| e.frame_seq <= seq) {
             return;
         }
@@ -83,21 +102,42 @@ impl Frames {
         } else {
             self.opaque_since_ns = None;
         }
-        if kind == FrameKind::Valid
-            && self.filter.push(
-                e.frame_seq,
-                e.capture_time_ns,
-                f64::from(e.liquid_level),
-                f64::from(e.foam_top_level),
-            )
-        {
-            self.last_valid = Some(*e);
+        if kind == FrameKind::Valid {
+            let (liquid, foam) = (f64::from(e.liquid_level), f64::from(e.foam_top_level));
+            let fitted = self
+                .filter
+                .push(e.frame_seq, e.capture_time_ns, liquid, foam);
+            let estimated = self
+                .estimator
+                .frame(e.capture_time_ns, liquid, foam)
+                .taken();
+            let taken = match self.source {
+                LevelSource::Estimator => estimated,
+                LevelSource::Fit => fitted,
+            };
+            if taken {
+                self.last_valid = Some(*e);
+            }
+        }
+    }
+
+    /// The levels at `now` from the level source; `None` before the first
+    /// valid frame (or since a perception restart).
+    pub fn level(&self, now: u64) -> Option<LevelNow> {
+        match self.source {
+            LevelSource::Estimator => self.estimator.now(),
+            LevelSource::Fit => self.filter.fit().map(|fit| fit.now(now)),
         }
     }
 
     /// The level filter's current fit.
     pub fn fit(&self) -> Option<LevelFit> {
         self.filter.fit()
+    }
+
+    /// The level estimator.
+    pub fn estimator(&self) -> &LevelEstimator {
+        &self.estimator
     }
 
     /// What the newest frame showed.

@@ -82,7 +82,7 @@ impl Controller {
         // minutes (beer) to let a last few ml through.
         if view.fresh
             && view.settled >= self.pour.target_level - HOLD_DONE_TOLERANCE
-            && view.fit.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
+            && view.level.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
         {
             return self.end_pour(self.pour.reached_outcome());
         }
@@ -155,12 +155,12 @@ impl Controller {
         let liquid = PourLaw::shortfall_per_s(
             &c,
             self.pour.target_level - view.settled,
-            view.fit.rate_per_s,
+            view.level.rate_per_s,
         );
         let head = PourLaw::shortfall_per_s(
             &c,
             self.foam_hold_level() - view.foam,
-            view.fit.foam_rate_per_s,
+            view.level.foam_rate_per_s,
         );
         let goal_rad = law.advance(&c, liquid.min(head), view.fresh, dt_s);
         self.state = StageState::Pouring { law };

@@ -528,3 +528,34 @@ fn refused_request_while_settling_is_ignored_works() {
     assert_eq!(out.status.request_id, 1);
     assert_eq!(out.status.outcome(), Some(Outcome::Done));
 }
+
+#[test]
+fn levels_are_latency_compensated_works() {
+    // A level rising at 10 %/s, frames every 16 ms handed over 26 ms after
+    // their capture: the controller acts on the level at the present tick,
+    // not on the newest frame's.
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let level = |ms: u64| 0.2 + 0.1 * (ms as f64 - 1000.0) * 1e-3;
+    let mut newest = None;
+    for ms in 1000..3000u64 {
+        if ms >= 1026 && (ms - 1026) % 16 == 0 {
+            let capture_ms = ms - 26;
+            newest = Some(estimate(
+                capture_ms,
+                capture_ms * MS,
+                level(capture_ms) as f32,
+            ));
+        }
+        tick(&mut c, ms * MS, newest, None);
+        if ms >= 1500 {
+            let now = c.levels(ms * MS).unwrap();
+            let held = f64::from(newest.unwrap().liquid_level);
+            assert!(
+                (now.liquid_level - level(ms)).abs() < 0.0005,
+                "{ms}: {now:?}"
+            );
+            assert!(level(ms) - held >= 0.1 * 0.026 - 1e-6);
+            assert!((now.rate_per_s - 0.1).abs() < 0.005);
+        }
+    }
+}

@@ -15,10 +15,10 @@ impl Controller {
         let timeout_ns = c.prepour_timeout_ms * NS_PER_MS;
         let kind = self.frames.newest_kind();
         if kind == FrameKind::Valid && self.frames.fresh(now, c.estimate_fresh_ms) {
-            let Some(fit) = self.frames.fit() else {
+            let Some(level) = self.frames.level(now) else {
                 return UPRIGHT_RAD;
             };
-            if fit.liquid_at(now) >= self.pour.target_level {
+            if level.liquid_level >= self.pour.target_level {
                 return self.end_pour(self.pour.reached_outcome());
             }
             self.pour.start_tilting(now);
@@ -76,12 +76,12 @@ impl Controller {
         let c = self.config;
         let seen_now = self.frames.newest_kind() == FrameKind::Valid
             && self.frames.fresh(now, c.estimate_fresh_ms);
-        let Some(fit) = self.frames.fit().filter(|_| seen_now) else {
+        let Some(level) = self.frames.level(now).filter(|_| seen_now) else {
             return false;
         };
-        fit.samples >= MIN_SAMPLES_TO_STOP
-            && fit.foam_top_at(now) - fit.liquid_at(now) <= c.settle_head_max
-            && fit.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
+        level.samples >= MIN_SAMPLES_TO_STOP
+            && level.foam_top_level - level.liquid_level <= c.settle_head_max
+            && level.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
     }
 
     /// No valid estimate within `estimate_deadline_ms`.
