@@ -100,8 +100,26 @@ fn pour_same_seed_same_summary_works() {
             &["--drink", "coke", "--target", "50", "--seed", "7"],
         ));
         let map = s.as_object_mut().expect("object");
-        map.remove("wall_time_s");
+        // Figures of the host's clock (how fast this machine ran the
+        // cycle), not of the simulated world: they differ run to run.
+        map.retain(|field, _| {
+            field != "wall_time_s"
+                && !field.starts_with("cycle_compute_")
+                && !field.starts_with("tick_period_")
+        });
         s
     };
-    assert_eq!(run("det-a"), run("det-b"));
+    let (a, b) = (run("det-a"), run("det-b"));
+    for world_field in [
+        "final_level_pct_vision",
+        "volume_ml_scale",
+        "pour_time_s",
+        "estimate_age_max_ms",
+    ] {
+        assert!(
+            a.get(world_field).is_some(),
+            "{world_field} missing from {a}"
+        );
+    }
+    assert_eq!(a, b);
 }
