@@ -81,8 +81,9 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     wait_for_glass_s: 10.0,
                     require_rt: false,
                     hog: false,
+                    perception_bin: None,
                 };
-                let summary = sim_pour::run(&request)?;
+                let summary = sim_pour::run(&request).map_err(|f| f.error)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
                 each(&summary);
                 summaries.push(summary);

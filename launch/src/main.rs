@@ -163,6 +163,11 @@ struct SimArgs {
     /// cameras, scenarios) and exit.
     #[arg(long)]
     list: bool,
+    /// Run this perception executable instead of the one next to `pour`
+    /// (another build, e.g. for a GPU, or a stand-in that speaks the same
+    /// services); it gets `--instance NAME`.
+    #[arg(long, value_name = "PATH")]
+    perception: Option<std::path::PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -265,29 +270,58 @@ fn sim(args: SimArgs) -> ExitCode {
         wait_for_glass_s: args.wait_for_glass_s,
         require_rt: args.require_rt,
         hog: args.hog,
+        perception_bin: args.perception,
     };
+    // One JSON object per run, whatever happened; the operator's line on
+    // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.
     match sim_pour::run(&request) {
         Ok(summary) => {
-            if args.json {
-                match serde_json::to_string(&summary) {
-                    Ok(text) => println!("{text}"),
-                    Err(e) => {
-                        eprintln!("pour: cannot write JSON: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                }
+            if let Some(line) = &summary.error {
+                eprintln!("pour: {line}");
+            }
+            let printed = if args.json {
+                print_json(&summary)
             } else {
                 println!("{}", summary.text());
-            }
-            if sim_pour::succeeded(&summary) {
+                true
+            };
+            if sim_pour::succeeded(&summary) && printed {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::FAILURE
             }
         }
-        Err(e) => {
-            eprintln!("pour: {e:#}");
+        Err(failure) => {
+            let line = format!("{:#}", failure.error);
+            eprintln!("pour: {line}");
+            if args.json {
+                print_json(&launch::report::FailedRun {
+                    drink: request.drink.clone(),
+                    container: request.container.clone(),
+                    target_pct: request.target_pct,
+                    seed: request.seed,
+                    realtime: request.realtime,
+                    outcome: failure.outcome.to_string(),
+                    error: line,
+                    fault: "none".to_string(),
+                });
+            }
             ExitCode::from(2)
+        }
+    }
+}
+
+/// Prints `value` as one JSON line; false (and one line on stderr) if it
+/// cannot be written.
+fn print_json(value: &impl serde::Serialize) -> bool {
+    match serde_json::to_string(value) {
+        Ok(text) => {
+            println!("{text}");
+            true
+        }
+        Err(e) => {
+            eprintln!("pour: cannot write JSON: {e}");
+            false
         }
     }
 }

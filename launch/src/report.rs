@@ -68,6 +68,41 @@ pub struct Summary {
     pub rt_priority_granted: bool,
     /// rt-control's memory was locked.
     pub memory_locked: bool,
+    /// The one line the operator got when the pour did not end `done`
+    /// (`None` when it did).
+    pub error: Option<String>,
+    /// The first fault of the pour: the controller's (`estimate_not_finite`,
+    /// `camera_frozen`, ...), a process's death seen by the launcher
+    /// (`perception_died`, `rt_control_died`, `robot_lost`), or `none`.
+    pub fault: String,
+    /// Robot clock when the controller saw that fault, s (`None`: no
+    /// controller fault).
+    pub fault_time_s: Option<f64>,
+    /// Robot clock when the controller decided how the pour ends (the
+    /// reaction to a fault), s.
+    pub end_decided_s: Option<f64>,
+    /// rt-control died: robot time from its death to the can upright under
+    /// the recovery controller, s.
+    pub recovery_s: Option<f64>,
+    /// ... and what the scale gained meanwhile (the overpour the recovery
+    /// path allowed), ml.
+    pub recovery_poured_ml: Option<f64>,
+}
+
+/// What `pour sim --json` prints when no pour could run (bad input, a
+/// process that would not start): the request, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailedRun {
+    pub drink: String,
+    pub container: String,
+    pub target_pct: f64,
+    pub seed: u64,
+    pub realtime: bool,
+    /// `invalid_request` (bad input) or `start_failed`.
+    pub outcome: String,
+    /// The one line the operator got.
+    pub error: String,
+    pub fault: String,
 }
 
 impl Summary {

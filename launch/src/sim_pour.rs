@@ -11,8 +11,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use shared_types::{
-    ControllerStatus, FixedName, Instance, LevelEstimate, Outcome, PourRequest, ScaleReading,
-    Schedule, Stage, Validate,
+    ControllerStatus, Fault, FixedName, Instance, LevelEstimate, Outcome, PourRequest,
+    ScaleReading, Schedule, Stage, Validate,
 };
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -52,7 +52,21 @@ pub struct SimPour {
     pub require_rt: bool,
     /// A CPU-hogging process on every core for the whole run.
     pub hog: bool,
+    /// The perception executable (`None`: the one next to `pour`).
+    pub perception_bin: Option<std::path::PathBuf>,
 }
+
+/// Why no pour could run: the outcome `--json` names, and the error.
+#[derive(Debug)]
+pub struct Failure {
+    /// `invalid_request` (bad input) or `start_failed`.
+    pub outcome: &'static str,
+    pub error: anyhow::Error,
+}
+
+/// How a child's death is told apart from a robot that stopped: rt-control
+/// exits with this status when the robot's clock stopped mid-pour.
+const RT_CONTROL_ROBOT_LOST: i32 = 3;
 
 /// How long the children get to connect to each other, wall time.
 const STARTUP: Duration = Duration::from_secs(30);
@@ -154,15 +168,48 @@ pub fn list() -> Result<String> {
     Ok(String::from_utf8_lossy(&output.stdout).into_owned())
 }
 
-/// Runs the pour and returns its summary (the outcome says how it ended).
-pub fn run(p: &SimPour) -> Result<Summary> {
+/// Runs the pour and returns its summary (the outcome says how it ended,
+/// `error` why when it was not `done`); `Failure` when no pour could run.
+pub fn run(p: &SimPour) -> std::result::Result<Summary, Failure> {
     let started = Instant::now();
-    check_request(p)?;
+    let invalid = |error| Failure {
+        outcome: "invalid_request",
+        error,
+    };
+    let start_failed = |error| Failure {
+        outcome: "start_failed",
+        error,
+    };
+    check_request(p).map_err(invalid)?;
     let dir = binary_dir();
-    let sim_bin = sibling(&dir, "pour-sim")?;
-    let perception_bin = sibling(&dir, "perception")?;
-    let control_bin = sibling(&dir, "rt-control")?;
-    check_with_sim(&sim_bin, p)?;
+    let bins = (|| -> Result<_> {
+        let perception_bin = match &p.perception_bin {
+            Some(path) if path.is_file() => path.clone(),
+            Some(path) => bail!("--perception {}: no such file", path.display()),
+            None => sibling(&dir, "perception")?,
+        };
+        Ok((
+            sibling(&dir, "pour-sim")?,
+            perception_bin,
+            sibling(&dir, "rt-control")?,
+        ))
+    })()
+    .map_err(start_failed)?;
+    check_with_sim(&bins.0, p).map_err(invalid)?;
+    run_cell(p, started, &bins).map_err(start_failed)
+}
+
+/// The pour itself, once the request is checked: an `Err` only when the
+/// cell could not be started or watched.
+fn run_cell(
+    p: &SimPour,
+    started: Instant,
+    (sim_bin, perception_bin, control_bin): &(
+        std::path::PathBuf,
+        std::path::PathBuf,
+        std::path::PathBuf,
+    ),
+) -> Result<Summary> {
     shared_types::services::quiet_iceoryx2_log();
     let instance = Instance::new(&p.instance).map_err(|e| anyhow!("--instance: {e}"))?;
     let node = instance
@@ -200,16 +247,16 @@ pub fn run(p: &SimPour) -> Result<Summary> {
             ((settle_s * 1000.0).round() as u64).to_string(),
         ]);
     }
-    cell.spawn("rt-control", &control_bin, &control_args)?;
+    cell.spawn("rt-control", control_bin, &control_args)?;
     if p.hog {
-        let pour_bin = sibling(&dir, "pour")?;
+        let pour_bin = sibling(&binary_dir(), "pour")?;
         for _ in 0..std::thread::available_parallelism().map_or(2, |n| n.get()) {
             cell.spawn("hog", &pour_bin, &["bench".into(), "hog".into()])?;
         }
     }
     // Perception measures with the focal length each frame reports, as a
     // RealSense reports its intrinsics; nothing else about the scene.
-    cell.spawn("perception", &perception_bin, &common)?;
+    cell.spawn("perception", perception_bin, &common)?;
 
     let phase = |what: &str| {
         if std::env::var_os("POUR_TRACE").is_some() {
@@ -237,7 +284,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         name(&p.container)?,
     );
     requests.send_copy(request)?;
-    cell.spawn("pour-sim", &sim_bin, &sim_args(p))?;
+    cell.spawn("pour-sim", sim_bin, &sim_args(p))?;
     let scale_topic = instance.scale_readings(&node)?;
     wait_until(&node, &mut cell, deadline, || {
         scale_topic.dynamic_config().number_of_publishers() > 0
@@ -247,7 +294,8 @@ pub fn run(p: &SimPour) -> Result<Summary> {
     // with NoContainer / OpaqueContainer; the operator is asked to fix it
     // and the request goes again once perception sees a glass.
     let mut waiting_for_glass: Option<(Outcome, u64)> = None;
-    let mut died: Option<(&'static str, String)> = None;
+    let mut died: Option<Death> = None;
+    let mut recovery: Option<Recovery> = None;
     let mut gave_up_on_glass = false;
 
     let mut watch = Watch::default();
@@ -270,6 +318,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         while let Some(s) = status.receive()? {
             if s.validate().is_ok() {
                 watch.clock_ns = watch.clock_ns.max(s.time_ns);
+                watch.last_status_any = Some(*s);
                 if s.request_id == request_id {
                     watch.status_seen(*s);
                 }
@@ -285,18 +334,48 @@ pub fn run(p: &SimPour) -> Result<Summary> {
                 watch.estimate_seen(*e);
             }
         }
-        if died.is_none() {
-            if let Some((name, st)) = cell.exited() {
-                died = Some((name, describe(st)));
-                if name == "perception" && aborting.is_none() {
-                    // The controller and the robot still run: bring the can
-                    // upright before stopping them.
-                    requests.send_copy(PourRequest::abort(request_id))?;
-                    aborting = Some(Instant::now());
+        if let Some((name, st)) = cell.exited() {
+            let robot_lost = name == "pour-sim"
+                || (name == "rt-control" && st.code() == Some(RT_CONTROL_ROBOT_LOST));
+            let death = Death {
+                fault: if robot_lost {
+                    "robot_lost"
+                } else if name == "rt-control" {
+                    "rt_control_died"
                 } else {
-                    break;
-                }
+                    "perception_died"
+                },
+                name,
+                how: describe(st),
+            };
+            phase(&format!("{name} exited ({})", death.how));
+            if died.is_some() || robot_lost || name == "hog" {
+                // A second death, or the robot gone: nothing left to
+                // bring upright with.
+                died = died.or(Some(death));
+                break;
             }
+            if name == "rt-control" {
+                // The arm holds where it stopped (after its 20 lost
+                // commands) and the can keeps pouring: a recovery
+                // controller clears the reflex and brings it upright.
+                request_id += 1;
+                let mut args = control_args.clone();
+                args.extend(["--recover".to_string(), request_id.to_string()]);
+                cell.spawn("rt-control", control_bin, &args)?;
+                recovery = Some(Recovery {
+                    died_ns: watch.scale.map_or(watch.clock_ns, |r| r.time_ns),
+                    volume_ml: watch.scale.map(|r| volume_ml(&r)),
+                });
+                watch.restart();
+                aborting = Some(Instant::now());
+            } else if aborting.is_none() {
+                // The controller and the robot still run: bring the can
+                // upright before stopping them.
+                requests.send_copy(PourRequest::abort(request_id))?;
+                aborting = Some(Instant::now());
+            }
+            died = Some(death);
         }
         let progress_due = if interactive {
             last_progress.elapsed() > Duration::from_millis(200)
@@ -380,24 +459,22 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         );
     }
     phase("cell stopped");
-    if let Some((name, status)) = died {
-        let upright = watch.status.is_some_and(|s| upright(&s));
-        bail!(
-            "{name} died ({status}); stopped the others{}",
-            if upright { ", the can upright" } else { "" }
-        );
-    }
     // The status at the end, as the controller first said it (the later
     // ones repeat it with newer estimates).
     let status = watch
         .finished()
         .or(watch.status)
-        .ok_or_else(|| anyhow!("rt-control never reported"))?;
+        .or(watch.last_status_any)
+        .ok_or_else(|| match &died {
+            Some(d) => anyhow!("{} died ({}) before rt-control reported", d.name, d.how),
+            None => anyhow!("rt-control never reported"),
+        })?;
     let reading = watch
         .final_reading
         .or(watch.scale)
         .ok_or_else(|| anyhow!("pour-sim never reported the scale"))?;
-    let outcome = match (status.stage(), status.outcome()) {
+    let can_upright = upright(&status) && died.as_ref().is_none_or(|d| d.fault != "robot_lost");
+    let controller_outcome = match (status.stage(), status.outcome()) {
         (Some(Stage::Finished), Some(o)) => o.name().to_string(),
         (Some(stage), _) if aborting.is_some() => {
             format!("aborted_in_{}", stage.name().replace('-', "_"))
@@ -405,7 +482,28 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         (Some(stage), _) => format!("unfinished_{}", stage.name().replace('-', "_")),
         _ => "unknown".to_string(),
     };
-    let volume_ml = f64::from(reading.mass_g) / f64::from(reading.density_g_ml);
+    let controller_fault = status.fault().filter(|f| *f != Fault::None);
+    // A process's death names the outcome; else the controller's.
+    let outcome = died
+        .as_ref()
+        .map_or(controller_outcome.clone(), |d| d.fault.to_string());
+    let fault = died.as_ref().map_or_else(
+        || controller_fault.map_or("none", Fault::name).to_string(),
+        |d| d.fault.to_string(),
+    );
+    let volume_ml = volume_ml(&reading);
+    let recovered = recovery.filter(|_| status.stage() == Some(Stage::Finished));
+    let error = if outcome == Outcome::Done.name() {
+        None
+    } else {
+        Some(operator_line(
+            died.as_ref(),
+            controller_fault,
+            &controller_outcome,
+            can_upright,
+            recovered.and_then(|r| r.volume_ml).map(|v| volume_ml - v),
+        ))
+    };
     // No valid estimate ever: the controller reports its age as f32::MAX.
     let vision_seen = status.estimate_age_ms < f32::MAX;
     Ok(Summary {
@@ -427,7 +525,7 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         wall_time_s: round(started.elapsed().as_secs_f64(), 2),
         sim_time_s: round(reading.time_ns as f64 * 1e-9, 3),
         max_tilt_deg: round(f64::from(status.max_tilt_rad).to_degrees(), 2),
-        upright: upright(&status),
+        upright: can_upright,
         outcome,
         seed: p.seed,
         realtime: p.realtime,
@@ -444,7 +542,82 @@ pub fn run(p: &SimPour) -> Result<Summary> {
         deadline_misses: u64::from(status.timing.deadline_misses),
         rt_priority_granted: status.flags & ControllerStatus::FLAG_RT_PRIORITY != 0,
         memory_locked: status.flags & ControllerStatus::FLAG_MEMORY_LOCKED != 0,
+        error,
+        fault,
+        fault_time_s: controller_fault.map(|_| round(status.fault_time_ns as f64 * 1e-9, 3)),
+        end_decided_s: watch.decided_ns.map(|ns| round(ns as f64 * 1e-9, 3)),
+        recovery_s: recovered
+            .map(|r| round(status.time_ns.saturating_sub(r.died_ns) as f64 * 1e-9, 3)),
+        recovery_poured_ml: recovered
+            .and_then(|r| r.volume_ml)
+            .map(|v| round(volume_ml - v, 1)),
     })
+}
+
+/// A child that exited before the pour was over.
+#[derive(Debug)]
+struct Death {
+    name: &'static str,
+    /// How it ended ("signal 9", "exit status 3").
+    how: String,
+    /// The fault it stands for in `--json`.
+    fault: &'static str,
+}
+
+/// rt-control died mid-pour; a recovery controller took over.
+#[derive(Debug, Clone, Copy)]
+struct Recovery {
+    /// Robot clock at the death (the newest scale reading's), ns.
+    died_ns: u64,
+    /// The scale's volume then, ml.
+    volume_ml: Option<f64>,
+}
+
+/// The scale's volume: mass / density (what a real scale gives), ml.
+fn volume_ml(reading: &ScaleReading) -> f64 {
+    f64::from(reading.mass_g) / f64::from(reading.density_g_ml)
+}
+
+/// The one line the operator gets when a pour did not end `done`.
+fn operator_line(
+    died: Option<&Death>,
+    fault: Option<Fault>,
+    controller_outcome: &str,
+    can_upright: bool,
+    recovery_poured_ml: Option<f64>,
+) -> String {
+    let can = if can_upright {
+        "the can upright"
+    } else {
+        "the can NOT upright"
+    };
+    match (died, fault) {
+        (Some(d), _) if d.fault == "robot_lost" => format!(
+            "{} died ({}): the robot is lost; stopped rt-control and perception",
+            if d.name == "pour-sim" {
+                "pour-sim (the robot)"
+            } else {
+                "the robot's clock"
+            },
+            d.how
+        ),
+        (Some(d), _) if d.fault == "rt_control_died" => format!(
+            "rt-control died ({}) mid-pour; a recovery controller took over{}, {can}",
+            d.how,
+            recovery_poured_ml.map_or(String::new(), |ml| format!(
+                " ({ml:.1} ml poured meanwhile)"
+            )),
+        ),
+        (Some(d), _) => format!(
+            "{} died ({}); the pour was stopped ({controller_outcome}), {can}",
+            d.name, d.how
+        ),
+        (None, Some(f)) => format!(
+            "the pour was stopped on {} ({controller_outcome}), {can}",
+            f.describe()
+        ),
+        (None, None) => format!("the pour ended {controller_outcome}, {can}"),
+    }
 }
 
 /// Waits (wall time, until `deadline`) for `ready`, while no child has
@@ -521,6 +694,12 @@ struct Watch {
     status: Option<ControllerStatus>,
     /// The first status of the current request that said `Finished`.
     finished_status: Option<ControllerStatus>,
+    /// The newest status of any request (a process that died before its
+    /// request was taken up still leaves one).
+    last_status_any: Option<ControllerStatus>,
+    /// Robot clock at the first status of the current request with its
+    /// outcome decided, ns.
+    decided_ns: Option<u64>,
     scale: Option<ScaleReading>,
     /// Estimates by capture time, newest last (a few seconds' worth).
     estimates: std::collections::VecDeque<LevelEstimate>,
@@ -538,6 +717,9 @@ const READINGS_KEPT: usize = 512;
 impl Watch {
     fn status_seen(&mut self, s: ControllerStatus) {
         self.status = Some(s);
+        if self.decided_ns.is_none() && s.outcome() != Some(Outcome::Pending) {
+            self.decided_ns = Some(s.time_ns);
+        }
         if self.finished_status.is_none() && s.stage() == Some(Stage::Finished) {
             self.finished_status = Some(s);
         }
@@ -547,6 +729,7 @@ impl Watch {
     /// A new request went out: forget how the last one ended.
     fn restart(&mut self) {
         self.status = None;
+        self.decided_ns = None;
         self.finished_status = None;
         self.final_reading = None;
     }

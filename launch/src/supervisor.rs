@@ -88,14 +88,18 @@ impl Cell {
         Ok(())
     }
 
-    /// The first child that has exited, with its status.
+    /// The first child that has exited, with its status; it is reaped and
+    /// no longer one of the cell's (a replacement may take its name).
     pub fn exited(&mut self) -> Option<(&'static str, ExitStatus)> {
-        self.processes
-            .iter_mut()
-            .find_map(|p| match p.child.try_wait() {
-                Ok(Some(status)) => Some((p.name, status)),
-                _ => None,
-            })
+        let (index, status) =
+            self.processes
+                .iter_mut()
+                .enumerate()
+                .find_map(|(i, p)| match p.child.try_wait() {
+                    Ok(Some(status)) => Some((i, status)),
+                    _ => None,
+                })?;
+        Some((self.processes.remove(index).name, status))
     }
 
     /// Process ids by name, for messages.

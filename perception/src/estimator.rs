@@ -7,7 +7,7 @@ use crate::container::{
 };
 use crate::level::{self, measure_levels};
 use crate::Rgb8;
-use shared_types::level::{LEVEL_MAX, LEVEL_MIN};
+use shared_types::level::{LEVEL_MAX, LEVEL_MIN, LIQUID_LEVEL_MAX};
 use shared_types::LevelEstimate;
 
 /// Frames of a still, empty container averaged into the reference.
@@ -161,7 +161,7 @@ impl Estimator {
         if levels.foam_seen {
             out.flags |= LevelEstimate::FLAG_FOAM_SEEN;
         }
-        out.liquid_level = levels.liquid.clamp(LEVEL_MIN, LEVEL_MAX);
+        out.liquid_level = levels.liquid.clamp(LEVEL_MIN, LIQUID_LEVEL_MAX);
         out.foam_top_level = levels.foam_top.clamp(out.liquid_level, LEVEL_MAX);
         out.confidence = levels.confidence;
         out

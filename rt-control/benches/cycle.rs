@@ -71,6 +71,7 @@ fn pours(ticks: u64, pace: Option<Duration>) -> (Vec<u64>, u64) {
             estimate,
             request: request.take(),
             refused_request: None,
+            fault: None,
         };
         let started = Instant::now();
         controller.step(&inputs, &mut outputs);

@@ -102,7 +102,7 @@ use crate::shaper::TiltShaper;
 use frames::Frames;
 use pour::Pour;
 use shared_types::{
-    ControllerStatus, CycleTiming, LevelEstimate, Outcome, PourRequest, RequestKind, Stage,
+    ControllerStatus, CycleTiming, Fault, LevelEstimate, Outcome, PourRequest, RequestKind, Stage,
     LAYOUT_VERSION, NS_PER_MS,
 };
 use stage::StageState;
@@ -116,6 +116,8 @@ const MAX_STEP_S: f64 = 0.005;
 
 /// The tilt goal of the upright stages, and of a pour that has just ended.
 const UPRIGHT_RAD: f64 = 0.0;
+/// A can tilted further than this is not at rest upright, rad (1 degree).
+const TILTED_RAD: f64 = 0.017_453_292_519_943_295;
 
 /// A level rate below this (fraction/s) is a stopped rise: perception's
 /// noise on a still level, not liquid arriving.
@@ -143,6 +145,11 @@ pub struct Inputs {
     /// `InvalidRequest` when no pour is in progress. Taken before `request`,
     /// so that of the two, a valid one arriving with it is the one that runs.
     pub refused_request: Option<u64>,
+    /// A fault the IPC loop saw this tick (an estimate refused, from a
+    /// second publisher, a flood; the robot's clock lost), given for the
+    /// tick it was seen: a pour in progress ends with the outcome of its
+    /// kind, the can upright. Camera faults come in the estimate itself.
+    pub fault: Option<Fault>,
 }
 
 /// What the controller writes at one tick.
@@ -178,6 +185,9 @@ impl Default for Outputs {
                 pour_time_ms: 0.0,
                 flags: 0,
                 max_tilt_rad: 0.0,
+                fault: Fault::None as u32,
+                reserved: 0,
+                fault_time_ns: 0,
                 timing: CycleTiming::default(),
             },
             status_due: false,
@@ -294,6 +304,12 @@ impl Controller {
 
         if let Some(estimate) = inputs.estimate {
             self.frames.ingest(&estimate);
+            if let Some(camera) = estimate.camera_fault() {
+                self.data_fault(camera, now);
+            }
+        }
+        if let Some(fault) = inputs.fault {
+            self.data_fault(fault, now);
         }
 
         if inputs.arm_faults != 0 {
@@ -368,12 +384,27 @@ impl Controller {
             level_settled: false,
         };
         if self.state != faulted || self.pour.outcome != Outcome::RobotFault {
+            self.pour.record_fault(Fault::RobotReflex, now);
             self.pour.stop_clock(now);
             self.pour.outcome = Outcome::RobotFault;
             self.state = faulted;
         }
         // The robot stopped on a reflex; whatever moves next starts afresh.
         self.motion = Motion::FirstTick;
+    }
+
+    /// A fault in the data (module doc): kept as the request's first fault
+    /// while a request is in progress; a pour that has not ended yet ends
+    /// with the fault's outcome and returns upright. In `Idle` and
+    /// `Finished` there is nothing to stop (the IPC loop counts it).
+    fn data_fault(&mut self, fault: Fault, now: u64) {
+        if matches!(self.state, StageState::Idle | StageState::Finished { .. }) {
+            return;
+        }
+        self.pour.record_fault(fault, now);
+        if self.state.aborts_to_returning() && self.pour.outcome == Outcome::Pending {
+            self.end_pour(outcome_of(fault));
+        }
     }
 
     /// A request that failed validation in the IPC loop: `InvalidRequest`
@@ -389,6 +420,16 @@ impl Controller {
     fn handle_request(&mut self, request: &PourRequest, now: u64) {
         match request.kind() {
             Some(RequestKind::Abort) if self.state.aborts_to_returning() => {
+                self.end_pour(Outcome::Aborted);
+            }
+            Some(RequestKind::Abort)
+                if self.state.takes_request() && self.shaper.position_rad() > TILTED_RAD =>
+            {
+                // A can left tilted with no pour of ours (a controller
+                // taking over from one that died): the abort brings it
+                // upright, reported under its id.
+                self.pour = Pour::new(request.request_id);
+                self.pour.start_tilting(now);
                 self.end_pour(Outcome::Aborted);
             }
             Some(RequestKind::Abort) if matches!(self.state, StageState::Settling { .. }) => {
@@ -473,6 +514,16 @@ impl Controller {
             }
             _ => {}
         }
+    }
+}
+
+/// The outcome a pour ends with on `fault`.
+fn outcome_of(fault: Fault) -> Outcome {
+    match fault {
+        Fault::CameraFrozen | Fault::CameraDark | Fault::CameraSaturated => Outcome::CameraFault,
+        Fault::RobotClockLost => Outcome::RobotLost,
+        Fault::RobotReflex => Outcome::RobotFault,
+        _ => Outcome::PerceptionFault,
     }
 }
 

@@ -8,6 +8,7 @@
 
 use anyhow::{anyhow, Context, Result};
 use iceoryx2::prelude::*;
+use rt_control::estimate_gate::{EstimateGate, GateLimits};
 use rt_control::{
     q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, CycleStats, Inputs, Outputs,
     PendingEstimates,
@@ -15,13 +16,22 @@ use rt_control::{
 use shared_types::realtime::{enter_realtime, refusal_warning, RealtimeRequest};
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{
-    ArmCommand, ControllerStatus, Instance, InvalidSample, LevelEstimate, Schedule, SequenceCheck,
-    Stage, Validate, LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
+    ArmCommand, ControllerStatus, Fault, Instance, InvalidSample, LevelEstimate, Schedule,
+    SequenceCheck, Stage, Validate, LAYOUT_VERSION, NS_PER_MS, POUR_JOINT,
 };
 use std::time::{Duration, Instant};
 
-/// Longest block on the tick event before looking at signals again.
-const WAIT: Duration = Duration::from_millis(100);
+/// Longest block on the tick event before looking at signals and at the
+/// robot's clock again.
+const WAIT: Duration = Duration::from_millis(10);
+/// No tick for this long mid-request and the robot is lost, in real time
+/// (a Panda that misses 50 ticks has stopped on its own reflex anyway).
+const REALTIME_CLOCK_LOST: Duration = Duration::from_millis(50);
+/// ... in lockstep, where the clock may wait on a slow perception
+/// (`Schedule::LOCKSTEP_ESTIMATE_WAIT`) or a slow render.
+const LOCKSTEP_CLOCK_LOST: Duration = Duration::from_secs(5);
+/// Exit status when the robot's clock stopped mid-request.
+pub const EXIT_ROBOT_LOST: i32 = 3;
 /// At most this many missed ticks are caught up (more than 20 in a row and
 /// the robot has stopped anyway).
 const MAX_CATCH_UP_TICKS: u64 = 20;
@@ -31,10 +41,32 @@ const CLOCK_GONE: Duration = Duration::from_millis(500);
 /// After SIGTERM, how long the robot's clock gets to bring the can upright.
 const STOP_GRACE: Duration = Duration::from_secs(10);
 
+/// How the control loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// SIGTERM/SIGINT, the can upright (or the clock gone at rest).
+    Stopped,
+    /// The robot's clock stopped mid-request: nothing to command.
+    RobotLost { silent_ms: u64 },
+}
+
+/// What the process was asked to do besides pouring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Takeover {
+    /// Take over an arm whose controller died: clear its reflex (error
+    /// recovery) and bring the can upright, under this request id.
+    pub recover_request_id: Option<u64>,
+}
+
 /// Runs until SIGTERM/SIGINT; a pour in progress is aborted first and the
 /// can brought upright. `realtime` is asked for once every port exists
 /// (locked memory must not stop iceoryx2 from mapping its segments).
-pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest) -> Result<()> {
+pub fn run(
+    instance: &str,
+    config: ControllerConfig,
+    realtime: &RealtimeRequest,
+    takeover: Takeover,
+) -> Result<Ended> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("rt-control")?;
@@ -77,7 +109,18 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
 
     let mut outputs = Outputs::default();
     let mut ticks = SequenceCheck::new();
-    let mut frames = SequenceCheck::new();
+    let mut gate = EstimateGate::new();
+    let gate_limits = |schedule: Option<&Schedule>| GateLimits {
+        frame_period_ns: schedule.map_or(
+            // No schedule yet: the fastest camera a schedule may name.
+            NS_PER_MS,
+            |s| (s.frame_period_ms() * 1e6) as u64,
+        ),
+        deadline_ns: config.estimate_deadline_ms * NS_PER_MS,
+    };
+    // The error recovery is asked for until the arm reports no fault,
+    // then the can comes upright under the takeover's request.
+    let mut recovering = takeover.recover_request_id;
     let mut estimate: Option<LevelEstimate> = None;
     let mut pending = PendingEstimates::new();
     let mut schedule: Option<Schedule> = None;
@@ -87,6 +130,7 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
     let mut iterations = 0u64;
     let mut last_tick_at = Instant::now();
     let mut last_tick: Option<u64> = None;
+    let mut last_state_time_ns = 0u64;
     let mut previous_state_at: Option<Instant> = None;
     loop {
         iterations += 1;
@@ -94,11 +138,11 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
         {
             stopping = Some(Instant::now());
         }
+        let at_rest = matches!(controller.stage(), Stage::Idle | Stage::Finished);
         if let Some(since) = stopping {
-            let at_rest = matches!(controller.stage(), Stage::Idle | Stage::Finished);
             let clock_gone = last_tick_at.elapsed() > CLOCK_GONE;
             if at_rest || clock_gone || since.elapsed() > STOP_GRACE {
-                return Ok(());
+                return Ok(Ended::Stopped);
             }
         }
         let woken = wait_wakeup(&wake_me, WAIT)
@@ -112,7 +156,39 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
                 state = Some(*sample);
             }
         }
-        let Some(state) = state else { continue };
+        let Some(state) = state else {
+            // No tick: at rest that is a robot with nothing to do; mid-
+            // request the robot (or its link) is lost. Say so in the
+            // status, as far as anyone still listens, and stop.
+            let lost_after = if schedule.is_some_and(|s| s.lockstep()) {
+                LOCKSTEP_CLOCK_LOST
+            } else {
+                REALTIME_CLOCK_LOST
+            };
+            let silent = last_tick_at.elapsed();
+            if last_tick.is_some() && !at_rest && silent > lost_after {
+                let inputs = Inputs {
+                    time_ns: last_state_time_ns + nanos(silent),
+                    tilt_rad: outputs.status.tilt_rad.into(),
+                    arm_faults: 0,
+                    estimate,
+                    request: None,
+                    refused_request: None,
+                    fault: Some(Fault::RobotClockLost),
+                };
+                controller.step(&inputs, &mut outputs);
+                outputs.status.timing = stats.timing();
+                outputs.status.flags |= rt_flags;
+                status_out
+                    .send_copy(outputs.status)
+                    .context("publishing the status")?;
+                return Ok(Ended::RobotLost {
+                    silent_ms: u64::try_from(silent.as_millis()).unwrap_or(u64::MAX),
+                });
+            }
+            continue;
+        };
+        last_state_time_ns = state.time_ns;
         // The tick's compute time runs from here to its command sent.
         let state_at = Instant::now();
         last_tick_at = state_at;
@@ -122,19 +198,26 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
                 Err(why) => refused.schedule(why),
             }
         }
+        if matches!(controller.stage(), Stage::Idle | Stage::Finished) {
+            // Between requests a restarted perception is welcome.
+            gate.new_request();
+        }
+        let mut fault = None;
         while let Some(sample) = estimates.receive().context("receiving an estimate")? {
-            match sample
-                .validate()
-                .and_then(|()| frames.accept(sample.frame_seq))
-            {
+            let limits = gate_limits(schedule.as_ref());
+            match gate.check(&sample, sample.origin(), state.time_ns, limits) {
                 Ok(()) => {
                     if !pending.push(*sample) {
                         refused.overrun();
                     }
                 }
                 // Counted here, reported when the process ends: no
-                // printing inside the 1 kHz cycle.
-                Err(why) => refused.estimate(why),
+                // printing inside the 1 kHz cycle. The first one of a
+                // tick goes to the controller.
+                Err(why) => {
+                    refused.estimate(why);
+                    fault = fault.or(Some(why));
+                }
             }
         }
         if let Some(usable) = pending.take_usable(schedule.as_ref(), state.time_ns) {
@@ -157,6 +240,13 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
             // Stopped from outside mid-pour: the can comes upright first.
             request = Some(shared_types::PourRequest::abort(controller.request_id()));
         }
+        let error_recovery = recovering.is_some() && state.faults != 0;
+        if let (Some(id), 0) = (recovering, state.faults) {
+            // The reflex is cleared: the abort of the takeover request
+            // brings the can upright from wherever it stopped.
+            request = Some(shared_types::PourRequest::abort(id));
+            recovering = None;
+        }
         // Ticks this process did not see (it was late) still passed on the
         // robot: step through them, as libfranka's callback advances by the
         // period it is given, so the setpoints stay smooth in robot time.
@@ -171,6 +261,7 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
                 estimate,
                 request: if k == missed { request } else { None },
                 refused_request: if k == missed { refused_request } else { None },
+                fault: if k == missed { fault } else { None },
             };
             controller.step(&inputs, &mut outputs);
         }
@@ -181,7 +272,8 @@ pub fn run(instance: &str, config: ControllerConfig, realtime: &RealtimeRequest)
         let command = ArmCommand {
             layout_version: LAYOUT_VERSION,
             motion_finished: outputs.motion_finished,
-            reserved: [0; 3],
+            error_recovery,
+            reserved: [0; 2],
             tick: state.tick,
             q_rad: q,
         };
@@ -225,13 +317,13 @@ struct Refused {
     schedules: u64,
     /// Estimates dropped unused because newer ones piled up behind them.
     overruns: u64,
-    last_estimate: Option<InvalidSample>,
+    last_estimate: Option<Fault>,
     last_request: Option<InvalidSample>,
     last_schedule: Option<InvalidSample>,
 }
 
 impl Refused {
-    fn estimate(&mut self, why: InvalidSample) {
+    fn estimate(&mut self, why: Fault) {
         self.estimates += 1;
         self.last_estimate = Some(why);
     }
@@ -255,8 +347,9 @@ impl Drop for Refused {
     fn drop(&mut self) {
         if let Some(why) = self.last_estimate {
             eprintln!(
-                "rt-control: refused {} estimates (last: {why})",
-                self.estimates
+                "rt-control: refused {} estimates (last: {})",
+                self.estimates,
+                why.describe()
             );
         }
         if let Some(why) = self.last_request {

@@ -22,6 +22,7 @@ pub mod can_model;
 pub mod config;
 pub mod controller;
 pub mod cycle_stats;
+pub mod estimate_gate;
 pub mod joint;
 pub mod level_estimator;
 pub mod level_filter;

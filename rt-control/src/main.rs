@@ -35,6 +35,11 @@ struct Args {
     /// `RealtimeConfig::Ignore`).
     #[arg(long)]
     require_rt: bool,
+    /// Take over an arm whose controller died mid-pour: clear its reflex
+    /// (the robot's error recovery), bring the can upright and report that
+    /// under this request id; then wait for requests as usual.
+    #[arg(long, value_name = "REQUEST_ID")]
+    recover: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -67,8 +72,21 @@ fn main() -> ExitCode {
         cpu: args.cpu,
         require: args.require_rt,
     };
-    match cycle::run(&args.instance, config, &realtime) {
-        Ok(()) => ExitCode::SUCCESS,
+    if args.recover == Some(0) {
+        eprintln!("rt-control: --recover 0: a request id is never 0");
+        return ExitCode::FAILURE;
+    }
+    let takeover = cycle::Takeover {
+        recover_request_id: args.recover,
+    };
+    match cycle::run(&args.instance, config, &realtime, takeover) {
+        Ok(cycle::Ended::Stopped) => ExitCode::SUCCESS,
+        Ok(cycle::Ended::RobotLost { silent_ms }) => {
+            eprintln!(
+                "rt-control: the robot's clock stopped mid-pour (no tick for {silent_ms} ms); nothing left to command, stopping"
+            );
+            ExitCode::from(cycle::EXIT_ROBOT_LOST as u8)
+        }
         Err(e) => {
             eprintln!("rt-control: {e:#}");
             ExitCode::FAILURE

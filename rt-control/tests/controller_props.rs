@@ -423,6 +423,7 @@ fn run_script(script: &Script, config: ControllerConfig) -> Result<Summary, Test
             estimate: delivered,
             request,
             refused_request,
+            fault: None,
         };
         controller.step(&inputs, &mut out);
         stages |= 1 << controller.stage() as u32;

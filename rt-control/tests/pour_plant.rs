@@ -606,6 +606,7 @@ fn one_tick(c: &mut Controller, time_ns: u64, request: Option<PourRequest>) -> O
             estimate: None,
             request,
             refused_request: None,
+            fault: None,
         },
         &mut out,
     );
@@ -669,6 +670,7 @@ fn first_tick_starts_where_the_arm_is_works() {
             estimate: Some(LevelEstimate::empty(1, 0)),
             request: None,
             refused_request: None,
+            fault: None,
         };
         c.step(&inputs, &mut out);
         tilt = out.tilt_cmd_rad;

@@ -55,7 +55,11 @@ pub struct ArmCommand {
     /// The controller has finished its motion (libfranka's
     /// `motion_finished`): the robot holds the last position.
     pub motion_finished: bool,
-    pub reserved: [u8; 3],
+    /// Clear a latched reflex first (libfranka's
+    /// `automaticErrorRecovery`): sent by a recovery controller taking over
+    /// an arm that stopped when its controller went silent.
+    pub error_recovery: bool,
+    pub reserved: [u8; 2],
     /// The [`ArmState::tick`] this command answers.
     pub tick: u64,
     /// Commanded joint positions, rad.

@@ -9,6 +9,10 @@ pub const LEVEL_MIN: f32 = 0.0;
 /// a moment before it spills, never much more than a third of the height
 /// (perception clamps to it; validation refuses anything higher).
 pub const LEVEL_MAX: f32 = 1.4;
+/// Highest liquid level an estimate may carry: liquid cannot stand above
+/// the rim (it spills); a little above is a meniscus or a read on the lip.
+/// A "liquid at 120 %" is garbage, not a full glass.
+pub const LIQUID_LEVEL_MAX: f32 = 1.05;
 
 /// One estimate per camera frame, published by perception.
 ///
@@ -49,8 +53,18 @@ impl LevelEstimate {
     pub const FLAG_OCCLUDED: u32 = 1 << 2;
     /// No empty-container reference yet: levels are not valid.
     pub const FLAG_NO_REFERENCE: u32 = 1 << 3;
+    /// The camera delivered the same image again and again (a real sensor
+    /// never does: its noise changes every frame). Levels are not valid.
+    pub const FLAG_CAMERA_FROZEN: u32 = 1 << 4;
+    /// The image is black (lens covered, light off, sensor dead).
+    pub const FLAG_CAMERA_DARK: u32 = 1 << 5;
+    /// The image is saturated (a flash, exposure run away).
+    pub const FLAG_CAMERA_SATURATED: u32 = 1 << 6;
+    /// The camera-fault bits.
+    pub const FLAGS_CAMERA_FAULT: u32 =
+        Self::FLAG_CAMERA_FROZEN | Self::FLAG_CAMERA_DARK | Self::FLAG_CAMERA_SATURATED;
     /// Every flag this layout version defines.
-    pub const FLAGS_KNOWN: u32 = 0b1111;
+    pub const FLAGS_KNOWN: u32 = 0b111_1111;
 
     /// An estimate that says "nothing seen" for a frame.
     pub fn empty(frame_seq: u64, capture_time_ns: u64) -> LevelEstimate {
@@ -72,6 +86,19 @@ impl LevelEstimate {
     /// True when the levels may be used for control.
     pub fn level_valid(&self) -> bool {
         self.flags & Self::FLAG_LEVEL_VALID != 0
+    }
+
+    /// The camera fault this estimate reports, if any.
+    pub fn camera_fault(&self) -> Option<crate::Fault> {
+        if self.flags & Self::FLAG_CAMERA_FROZEN != 0 {
+            Some(crate::Fault::CameraFrozen)
+        } else if self.flags & Self::FLAG_CAMERA_DARK != 0 {
+            Some(crate::Fault::CameraDark)
+        } else if self.flags & Self::FLAG_CAMERA_SATURATED != 0 {
+            Some(crate::Fault::CameraSaturated)
+        } else {
+            None
+        }
     }
 
     /// True when foam was seen on the liquid (a thin head may show as

@@ -9,6 +9,7 @@
 //! Depends on nothing of this workspace; everything else may depend on it.
 
 pub mod arm;
+pub mod fault;
 pub mod frame;
 pub mod level;
 pub mod name;
@@ -21,6 +22,7 @@ pub mod status;
 pub mod validate;
 
 pub use arm::{ArmCommand, ArmState, JOINT_COUNT, POUR_JOINT};
+pub use fault::Fault;
 pub use frame::{CameraFrame, FrameHeader, FRAME_MAX_BYTES, FRAME_MAX_HEIGHT, FRAME_MAX_WIDTH};
 pub use level::LevelEstimate;
 pub use name::FixedName;
@@ -33,7 +35,7 @@ pub use validate::{InvalidSample, SequenceCheck, Validate};
 
 /// Layout version of every message in this crate. Bump it whenever a field
 /// changes so that a process built from older sources is refused, not misread.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// Nanoseconds per millisecond, for the robot clock (`*_time_ns` fields).
 pub const NS_PER_MS: u64 = 1_000_000;
@@ -60,7 +62,7 @@ mod layout_tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (96, 8)
+            (112, 8)
         );
         assert_eq!((size_of::<ArmState>(), align_of::<ArmState>()), (200, 8));
         assert_eq!((size_of::<ArmCommand>(), align_of::<ArmCommand>()), (72, 8));

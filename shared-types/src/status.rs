@@ -105,6 +105,14 @@ pub enum Outcome {
     RobotFault = 9,
     /// The container disappeared during the pour.
     ContainerLost = 10,
+    /// Perception's estimates could not be trusted (refused, from a second
+    /// publisher, a flood): `fault` says which.
+    PerceptionFault = 11,
+    /// Perception reported a camera fault (frozen, black, saturated
+    /// images): `fault` says which.
+    CameraFault = 12,
+    /// The robot's clock stopped mid-request (the robot or its link lost).
+    RobotLost = 13,
 }
 
 impl Outcome {
@@ -122,6 +130,9 @@ impl Outcome {
             8 => Outcome::Aborted,
             9 => Outcome::RobotFault,
             10 => Outcome::ContainerLost,
+            11 => Outcome::PerceptionFault,
+            12 => Outcome::CameraFault,
+            13 => Outcome::RobotLost,
             _ => return None,
         })
     }
@@ -140,6 +151,9 @@ impl Outcome {
             Outcome::Aborted => "aborted",
             Outcome::RobotFault => "robot_fault",
             Outcome::ContainerLost => "container_lost",
+            Outcome::PerceptionFault => "perception_fault",
+            Outcome::CameraFault => "camera_fault",
+            Outcome::RobotLost => "robot_lost",
         }
     }
 }
@@ -177,6 +191,11 @@ pub struct ControllerStatus {
     pub flags: u32,
     /// Largest measured tilt of this pour, rad.
     pub max_tilt_rad: f32,
+    /// The first [`Fault`](crate::Fault) of this request as `u32` (0: none).
+    pub fault: u32,
+    pub reserved: u32,
+    /// Robot clock when that fault was first seen, ns (0: none).
+    pub fault_time_ns: u64,
     /// How the control process's cycle has kept time since it started.
     pub timing: CycleTiming,
 }
@@ -237,5 +256,11 @@ impl ControllerStatus {
     /// The outcome; `None` for a value this layout does not define.
     pub fn outcome(&self) -> Option<Outcome> {
         Outcome::from_u32(self.outcome)
+    }
+
+    /// The first fault of this request; `None` for a value this layout
+    /// does not define.
+    pub fn fault(&self) -> Option<crate::Fault> {
+        crate::Fault::from_u32(self.fault)
     }
 }

@@ -2,7 +2,7 @@
 //! NaN and range of every field, known flag bits, and sequence order.
 //! A process reads a sample, calls `validate`, and uses it only on `Ok`.
 
-use crate::level::{LEVEL_MAX, LEVEL_MIN};
+use crate::level::{LEVEL_MAX, LEVEL_MIN, LIQUID_LEVEL_MAX};
 use crate::{
     ArmCommand, ArmState, ControllerStatus, LevelEstimate, Outcome, PourRequest, ScaleReading,
     Stage,
@@ -71,7 +71,12 @@ impl Validate for LevelEstimate {
         if self.flags & !LevelEstimate::FLAGS_KNOWN != 0 {
             return Err(InvalidSample::Undefined("flags"));
         }
-        finite_in("liquid_level", self.liquid_level, LEVEL_MIN, LEVEL_MAX)?;
+        finite_in(
+            "liquid_level",
+            self.liquid_level,
+            LEVEL_MIN,
+            LIQUID_LEVEL_MAX,
+        )?;
         finite_in("foam_top_level", self.foam_top_level, LEVEL_MIN, LEVEL_MAX)?;
         finite_in("confidence", self.confidence, 0.0, 1.0)?;
         if self.foam_top_level < self.liquid_level {
@@ -137,6 +142,7 @@ impl Validate for ControllerStatus {
         if self.flags & !ControllerStatus::FLAGS_KNOWN != 0 {
             return Err(InvalidSample::Undefined("flags"));
         }
+        crate::Fault::from_u32(self.fault).ok_or(InvalidSample::Undefined("fault"))?;
         Ok(())
     }
 }
@@ -371,6 +377,9 @@ mod tests {
             pour_time_ms: 0.0,
             flags: 0,
             max_tilt_rad: 0.0,
+            fault: 0,
+            reserved: 0,
+            fault_time_ns: 0,
             timing: crate::CycleTiming::default(),
         };
         assert_eq!(s.validate(), Err(InvalidSample::Undefined("stage")));

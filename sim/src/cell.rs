@@ -209,6 +209,14 @@ pub fn run(config: &CellConfig) -> Result<()> {
         };
         match wait_command(&commands, &wake_me, tick, tick_deadline)? {
             Some(command) => {
+                if command.error_recovery && arm.is_faulted() {
+                    // libfranka's automaticErrorRecovery: a controller
+                    // taking over clears the reflex; the joint is at rest
+                    // where it stopped.
+                    eprintln!("pour-sim: error recovery at {tick} ms: the arm's reflex is cleared");
+                    arm.recover();
+                    reported_fault = false;
+                }
                 last_command_q = command.q_rad;
                 arm.command(command.q_rad[POUR_JOINT]);
             }

@@ -146,6 +146,7 @@ pub fn run_observed(
             estimate: latest,
             request,
             refused_request: None,
+            fault: None,
         };
         let stage_before = controller.stage();
         controller.step(&inputs, &mut outputs);

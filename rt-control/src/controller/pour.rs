@@ -1,7 +1,7 @@
 //! `Pour`: what belongs to one pour as a whole, from its request to
 //! `Finished`, whatever stage it is in.
 
-use shared_types::{Outcome, NS_PER_MS};
+use shared_types::{Fault, Outcome, NS_PER_MS};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Pour {
@@ -24,6 +24,10 @@ pub(super) struct Pour {
     pub at_max_since: Option<(u64, f64)>,
     /// This pour has waited for its head once (a top-up does not again).
     pub waited_for_head: bool,
+    /// The first fault seen in this request (`None`: none).
+    pub fault: Fault,
+    /// Robot clock when it was seen, ns (0: none).
+    pub fault_time_ns: u64,
 }
 
 impl Pour {
@@ -39,6 +43,16 @@ impl Pour {
             max_tilt_rad: 0.0,
             at_max_since: None,
             waited_for_head: false,
+            fault: Fault::None,
+            fault_time_ns: 0,
+        }
+    }
+
+    /// Keeps the first fault of this request and when it came.
+    pub fn record_fault(&mut self, fault: Fault, now: u64) {
+        if self.fault == Fault::None && fault != Fault::None {
+            self.fault = fault;
+            self.fault_time_ns = now;
         }
     }
 

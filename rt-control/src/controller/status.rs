@@ -43,6 +43,9 @@ impl Controller {
             pour_time_ms: self.pour.pour_time_ms,
             flags,
             max_tilt_rad: self.pour.max_tilt_rad as f32,
+            fault: self.pour.fault as u32,
+            reserved: 0,
+            fault_time_ns: self.pour.fault_time_ns,
             // The cycle's timing is the process loop's to fill: the
             // controller has no clock of its own.
             timing: CycleTiming::default(),

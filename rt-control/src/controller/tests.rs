@@ -30,6 +30,7 @@ fn tick(
         estimate,
         request,
         refused_request: None,
+        fault: None,
     };
     step(c, &inputs)
 }
@@ -308,6 +309,7 @@ impl<F: Fn(u64) -> Option<(f32, f32)>> Scripted<F> {
             estimate: self.delivered,
             request,
             refused_request: refused,
+            fault: None,
         };
         step(&mut self.c, &inputs)
     }
@@ -435,6 +437,7 @@ fn settling_arm_fault_finishes_with_robot_fault_works() {
         estimate: s.delivered,
         request: None,
         refused_request: None,
+        fault: None,
     };
     s.c.step(&inputs, &mut out);
     assert_eq!(out.status.stage(), Some(Stage::Finished));
@@ -490,6 +493,7 @@ fn refused_request_while_idle_is_invalid_works() {
         estimate: None,
         request: None,
         refused_request: Some(11),
+        fault: None,
     };
     let out = step(&mut c, &inputs);
     assert_eq!(out.status.stage(), Some(Stage::Finished));
@@ -502,6 +506,7 @@ fn refused_request_while_idle_is_invalid_works() {
         &Inputs {
             time_ns: 2 * MS,
             refused_request: Some(12),
+            fault: None,
             ..inputs
         },
     );

@@ -269,6 +269,7 @@ pub fn run_with(
             estimate: delivered,
             request,
             refused_request: None,
+            fault: None,
         };
         around_step(&mut controller, &inputs, &mut out);
         if !out.motion_finished {
