@@ -143,7 +143,7 @@ struct SimArgs {
     #[arg(long, default_value = "1")]
     camera: String,
     /// Scripted changes of the scene: plain, no-cup-then-cup,
-    /// mug-then-glass, cup-removed.
+    /// mug-then-glass, cup-removed, can-nearly-empty (see --list).
     #[arg(long, default_value = "plain")]
     scenario: String,
     /// How long (sim s) to wait for a glass when there is none or it is

@@ -1,9 +1,9 @@
 //! `EstimateGate`: every estimate that arrives is checked here before the
-//! controller may use it, and a refused one is named as a [`Fault`]: its
-//! fields (layout, NaN, range), its frame sequence, its capture time
-//! against the robot's present (from the future, too old on arrival), the
-//! rate it comes at against the camera's, and who sent it (one publisher
-//! per request). Plain data, no allocation; the IPC loop feeds it.
+//! controller may use it, and a refused one is named as a [`Fault`], in
+//! this order: its fields (layout, NaN, range), who sent it (one publisher
+//! per request), its frame sequence, its capture time against the robot's
+//! present (from the future, too old on arrival), and the rate it comes at
+//! against the camera's. Plain data, no allocation; the IPC loop feeds it.
 
 use shared_types::{Fault, LevelEstimate, SequenceCheck, Validate, NS_PER_MS};
 
@@ -73,6 +73,13 @@ impl<P: Copy + PartialEq> EstimateGate<P> {
         limits: GateLimits,
     ) -> Result<(), Fault> {
         estimate.validate().map_err(Fault::of_estimate)?;
+        // Who sent it before what it says: a second publisher's estimates
+        // also break the first one's sequence.
+        match self.publisher {
+            Some(p) if p != publisher => return Err(Fault::SecondEstimatePublisher),
+            Some(_) => {}
+            None => self.publisher = Some(publisher),
+        }
         self.sequence
             .accept(estimate.frame_seq)
             .map_err(Fault::of_estimate)?;
@@ -90,14 +97,7 @@ impl<P: Copy + PartialEq> EstimateGate<P> {
         {
             return Err(Fault::EstimateFlood);
         }
-        match self.publisher {
-            Some(p) if p != publisher => Err(Fault::SecondEstimatePublisher),
-            Some(_) => Ok(()),
-            None => {
-                self.publisher = Some(publisher);
-                Ok(())
-            }
-        }
+        Ok(())
     }
 }
 

@@ -95,6 +95,9 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let build_world = |container: Option<Container>| {
         let mut world_config = WorldConfig::new(config.drink.clone(), container);
         world_config.perturbation = config.perturbation;
+        if config.scenario == Scenario::CanNearlyEmpty {
+            world_config.can.fill_ml = crate::scenario::NEARLY_EMPTY_CAN_ML;
+        }
         World::new(world_config).map_err(|e| anyhow!("cannot build the world: {e}"))
     };
     let mug = match config.scenario {

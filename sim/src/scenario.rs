@@ -19,10 +19,15 @@ pub enum Scenario {
     MugThenGlass,
     /// The container is taken away in the middle of the pour.
     CupRemoved,
+    CanNearlyEmpty,
 }
 
 /// Every scenario with its name and what it does.
-pub const SCENARIOS: [(Scenario, &str, &str); 4] = [
+/// What is left in the can of `can-nearly-empty`, ml: less than a 40 %
+/// cup, so every target from there runs it empty.
+pub const NEARLY_EMPTY_CAN_ML: f64 = 60.0;
+
+pub const SCENARIOS: [(Scenario, &str, &str); 5] = [
     (Scenario::Plain, "plain", "nothing changes"),
     (
         Scenario::NoCupThenCup,
@@ -38,6 +43,11 @@ pub const SCENARIOS: [(Scenario, &str, &str); 4] = [
         Scenario::CupRemoved,
         "cup-removed",
         "the container taken away at 3 s, mid-pour",
+    ),
+    (
+        Scenario::CanNearlyEmpty,
+        "can-nearly-empty",
+        "the can holds only 60 ml: it runs empty before the target",
     ),
 ];
 

@@ -4,11 +4,53 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 /// Directory of the workspace's binaries for the profile the tests run in
-/// (`target/<profile>/`, the parent of the test's `deps/`).
+/// (`target/<profile>/`: the parent of a test's `deps/`, or where a
+/// binary of this crate runs from).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let deps = exe.parent().expect("deps directory");
-    deps.parent().expect("profile directory").to_path_buf()
+    let dir = exe.parent().expect("executable directory");
+    if dir.file_name().is_some_and(|n| n == "deps") {
+        dir.parent().expect("profile directory").to_path_buf()
+    } else {
+        dir.to_path_buf()
+    }
+}
+
+/// The direct children of process `pid` (from /proc).
+pub fn children_of(pid: u32) -> Vec<u32> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return found;
+    };
+    for entry in entries.flatten() {
+        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
+            continue;
+        };
+        // The parent pid is the second field after the ")" of the name.
+        let ppid = stat
+            .rsplit(')')
+            .next()
+            .and_then(|rest| rest.split_whitespace().nth(1));
+        if ppid.and_then(|p| p.parse::<u32>().ok()) == Some(pid) {
+            found.push(child);
+        }
+    }
+    found
+}
+
+/// The child of `pid` running the program `name` (its executable, not its
+/// arguments: the instance name may say perception too).
+pub fn child_named(pid: u32, name: &str) -> Option<u32> {
+    children_of(pid).into_iter().find(|child| {
+        std::fs::read_to_string(format!("/proc/{child}/cmdline")).is_ok_and(|c| {
+            c.split('\0')
+                .next()
+                .is_some_and(|exe| exe.rsplit('/').next() == Some(name))
+        })
+    })
 }
 
 /// Path of the workspace binary `name`; panics with a hint when missing.

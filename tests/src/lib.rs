@@ -4,4 +4,5 @@
 //! (1 kHz ticks, 60 Hz frames, camera latency), without shared memory.
 
 pub mod cell;
+pub mod faults;
 pub mod twin;

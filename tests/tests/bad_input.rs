@@ -3,7 +3,7 @@
 
 use std::process::Command;
 use std::time::{Duration, Instant};
-use tests::cell::{bin, instance, pour_sim, summary};
+use tests::cell::{bin, children_of, instance, pour_sim, summary};
 
 fn stderr_of(args: &[&str]) -> (i32, String) {
     let output = Command::new(bin("pour"))
@@ -51,27 +51,6 @@ fn missing_sibling_binary_fails() {
     assert!(!output.status.success());
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("cannot find 'pour-sim'"), "{err}");
-}
-
-fn children_of(pid: u32) -> Vec<u32> {
-    let mut found = Vec::new();
-    for entry in std::fs::read_dir("/proc").expect("/proc").flatten() {
-        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
-            continue;
-        };
-        // The parent pid is the second field after the ")" of the name.
-        let ppid = stat
-            .rsplit(')')
-            .next()
-            .and_then(|rest| rest.split_whitespace().nth(1));
-        if ppid.and_then(|p| p.parse::<u32>().ok()) == Some(pid) {
-            found.push(child);
-        }
-    }
-    found
 }
 
 #[test]
