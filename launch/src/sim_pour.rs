@@ -654,7 +654,9 @@ fn upright(status: &ControllerStatus) -> bool {
 
 /// Another live `pour` cell on the same instance would share its services.
 fn refuse_if_running(instance: &Instance) -> Result<()> {
-    let config = iceoryx2::config::Config::global_config();
+    // This user's private config, as every node of the cell uses: never
+    // iceoryx2's own look-up of config files.
+    let config = shared_types::shm_access::config()?;
     let ours = format!("@{}", instance.name());
     let mut live = Vec::new();
     let me = std::process::id();

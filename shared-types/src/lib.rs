@@ -4,7 +4,8 @@
 //! `ZeroCopySend`, with a stable `type_name` and a layout version), the
 //! service names and their QoS (one `open_*` function per service, called by
 //! both ends), the validation of every received sample, and the cell's
-//! schedule (ticks, frames, latency, clock).
+//! schedule (ticks, frames, latency, clock), and who may touch the shared
+//! memory (`shm_access`).
 //!
 //! Depends on nothing of this workspace; everything else may depend on it.
 
@@ -18,6 +19,7 @@ pub mod request;
 pub mod scale;
 pub mod schedule;
 pub mod services;
+pub mod shm_access;
 pub mod status;
 pub mod validate;
 

@@ -3,8 +3,11 @@
 //! buffer and port limits.
 //!
 //! All names live under `pour/<instance>/`, so that several pours (parallel
-//! tests) never meet.
+//! tests) never meet. Every node is created from the config of
+//! [`crate::shm_access`] (this user's private root and prefix, no config
+//! file read), by [`Instance::node`].
 
+use crate::shm_access::{self, AccessError};
 use crate::{ArmCommand, ArmState, CameraFrame, ControllerStatus, LevelEstimate, PourRequest};
 use crate::{ScaleReading, Schedule};
 use iceoryx2::node::NodeCreationFailure;
@@ -34,11 +37,14 @@ pub mod wake_sim {
 }
 
 /// Why a service or port could not be set up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ServiceError {
     /// The instance name is empty, too long, or not `[a-z0-9_-]`.
     #[error("instance name must be 1-{INSTANCE_MAX_LEN} characters of a-z, 0-9, '-' or '_'")]
     InvalidInstance,
+    /// This user's shared memory is not private (or cannot be made so).
+    #[error("shared memory not private: {0}")]
+    Access(#[from] AccessError),
     /// iceoryx2 refused to create the node.
     #[error("cannot create iceoryx2 node: {0:?}")]
     Node(NodeCreationFailure),
@@ -120,9 +126,8 @@ pub fn wait_wakeup(
     }
 }
 
-/// Quiets iceoryx2's own log (a missing config file is not worth a
-/// warning: the defaults are what this project uses) unless `IOX2_LOG_LEVEL`
-/// asks for more.
+/// Quiets iceoryx2's own log (its info and warnings are not this
+/// project's) unless `IOX2_LOG_LEVEL` asks for more.
 pub fn quiet_iceoryx2_log() {
     iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
 }
@@ -160,15 +165,21 @@ impl Instance {
         format!("{role}@{}", self.name)
     }
 
-    /// Creates the node of process `role` (`pour-sim`, `perception`, ...).
-    /// Creating a node also removes what dead nodes left behind.
+    /// Creates the node of process `role` (`pour-sim`, `perception`, ...),
+    /// from [`shm_access::config`]: only this user may touch what it creates
+    /// (checked before, and `/dev/shm` after). Creating a node also removes
+    /// what dead nodes left behind.
     pub fn node(&self, role: &str) -> Result<Node<ipc::Service>, ServiceError> {
         let name =
             NodeName::new(&self.node_name(role)).map_err(|_| ServiceError::InvalidInstance)?;
-        NodeBuilder::new()
+        let config = shm_access::config()?;
+        let node = NodeBuilder::new()
             .name(&name)
+            .config(config)
             .create::<ipc::Service>()
-            .map_err(ServiceError::Node)
+            .map_err(ServiceError::Node)?;
+        shm_access::secure_shm()?;
+        Ok(node)
     }
 
     fn service_name(&self, topic: &str) -> Result<ServiceName, ServiceError> {
@@ -380,5 +391,54 @@ mod tests {
         let frames = instance.camera_frames(&a).unwrap();
         let events = instance.wake_sim(&b).unwrap();
         drop((frames, events));
+    }
+
+    /// Every service of a cell with a port at each end, then everything
+    /// iceoryx2 made for this user: nothing writable by group or others,
+    /// nothing of another user (README "Threat model").
+    #[test]
+    fn cell_files_private_works() {
+        let instance = Instance::new(&format!("sa-{}", std::process::id())).unwrap();
+        let a = instance.node("a").unwrap();
+        let b = instance.node("b").unwrap();
+        assert_eq!(a.config(), shm_access::config().unwrap());
+        let estimates = instance.level_estimates(&a).unwrap();
+        let status = instance.controller_status(&a).unwrap();
+        let wake = instance.wake_rt_control(&a).unwrap();
+        let ports = (
+            estimates.publisher_builder().create().unwrap(),
+            instance
+                .level_estimates(&b)
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap(),
+            status.subscriber_builder().create().unwrap(),
+            wake.notifier_builder().create().unwrap(),
+            instance
+                .wake_rt_control(&b)
+                .unwrap()
+                .listener_builder()
+                .create()
+                .unwrap(),
+        );
+        ports.0.send_copy(LevelEstimate::empty(1, 1)).unwrap();
+        let files = shm_access::created_files();
+        let me = shm_access::euid();
+        for suffix in [".service", ".dynamic", ".data", ".event", ".global_mgmt"] {
+            assert!(
+                files
+                    .iter()
+                    .any(|c| c.path.to_string_lossy().ends_with(suffix)),
+                "no {suffix} file: {files:#?}"
+            );
+        }
+        let bad: Vec<String> = files
+            .iter()
+            .filter(|c| c.mode & 0o022 != 0 || c.owner_uid != me)
+            .map(|c| format!("{:o} uid {} {}", c.mode, c.owner_uid, c.path.display()))
+            .collect();
+        assert!(bad.is_empty(), "open to others:\n{}", bad.join("\n"));
+        drop(ports);
     }
 }
