@@ -18,6 +18,13 @@ impl<'a> Rgb8<'a> {
         })
     }
 
+    /// The image's bytes, `width * height * 3` (the buffer may be longer).
+    pub fn pixels_in_use(&self) -> &'a [u8] {
+        self.pixels
+            .get(..self.width * self.height * 3)
+            .unwrap_or(self.pixels)
+    }
+
     /// Red, green and blue at (x, y).
     #[inline]
     pub fn rgb(&self, x: usize, y: usize) -> [f32; 3] {

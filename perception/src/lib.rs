@@ -3,7 +3,8 @@
 //!
 //! Classical backend: the container from its glass walls and rim, the
 //! contents by difference against an empty-container reference taken in
-//! pre-pour (as the paper's pre-pour check allows).
+//! pre-pour (as the paper's pre-pour check allows). Before the estimator,
+//! every frame is checked for a camera fault (frozen, black, saturated).
 //!
 //! Never depends on `sim` or `rt-control`: it meets them only through
 //! shared memory.
@@ -12,6 +13,7 @@ mod confidence;
 pub mod container;
 pub mod estimator;
 pub mod frame;
+pub mod frame_check;
 pub mod level;
 pub mod node;
 pub mod profile;
@@ -20,4 +22,5 @@ mod root;
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;
 pub use frame::Rgb8;
+pub use frame_check::FrameCheck;
 pub use level::{measure_levels, Levels};

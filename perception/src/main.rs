@@ -17,11 +17,16 @@ struct Args {
     /// that reports none is refused.
     #[arg(long)]
     focal_px: Option<f32>,
+    /// The camera's frame service under the instance: pour-sim's camera by
+    /// default; a camera driver (or a stand-in between the camera and
+    /// perception) publishes under its own name.
+    #[arg(long, value_name = "NAME", default_value = shared_types::services::CAMERA_FRAMES)]
+    camera_service: String,
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match perception::node::run(&args.instance, args.focal_px) {
+    match perception::node::run(&args.instance, &args.camera_service, args.focal_px) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("perception: {e:#}");

@@ -1,8 +1,10 @@
 //! The perception process: frames in, estimates out, over iceoryx2. Blocks
-//! on the wake-up event between frames (never busy-polls).
+//! on the wake-up event between frames (never busy-polls). Every frame is
+//! answered, a camera fault with an estimate that flags it, so that the
+//! cell's lockstep never waits on a frame perception chose to ignore.
 
 use crate::container::Intrinsics;
-use crate::{Estimator, Rgb8};
+use crate::{frame_check, Estimator, FrameCheck, Rgb8};
 use anyhow::{bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
@@ -12,14 +14,15 @@ use std::time::{Duration, Instant};
 /// How long to block on the wake-up event before looking at signals again.
 const WAIT: Duration = Duration::from_millis(100);
 
-/// Runs until SIGTERM or SIGINT. `focal_px` overrides the focal length the
-/// frames report.
-pub fn run(instance: &str, focal_px: Option<f32>) -> Result<()> {
+/// Runs until SIGTERM or SIGINT, reading frames from `camera_service`
+/// under the instance (`services::CAMERA_FRAMES` for pour-sim's camera).
+/// `focal_px` overrides the focal length the frames report.
+pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Result<()> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("perception")?;
     let frames = instance
-        .camera_frames(&node)?
+        .camera_frames(&node, camera_service)?
         .subscriber_builder()
         .create()?;
     let estimates = instance
@@ -32,6 +35,7 @@ pub fn run(instance: &str, focal_px: Option<f32>) -> Result<()> {
         .create()?;
     let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
     let mut estimator = None::<Estimator>;
+    let mut frame_check = FrameCheck::new();
     let mut sequence = SequenceCheck::new();
     let mut refused = 0u64;
     loop {
@@ -64,24 +68,36 @@ pub fn run(instance: &str, focal_px: Option<f32>) -> Result<()> {
         let Some(image) = Rgb8::new(w, h, frame.pixels()) else {
             continue;
         };
-        if estimator.is_none() {
-            let focal_px = focal_px.unwrap_or(frame.focal_px);
-            if focal_px <= 0.0 {
-                bail!(
-                    "frame {} reports no focal length and none was given (--focal-px)",
-                    frame.seq
-                );
+        let verdict = frame_check.check(&image);
+        if verdict.onset {
+            if let Some(line) = verdict.onset_line(frame.seq, frame.capture_time_ns) {
+                eprintln!("{line}");
             }
-            estimator = Some(Estimator::new().with_intrinsics(Intrinsics {
-                focal_px,
-                cx_px: frame.cx_px,
-                cy_px: frame.cy_px,
-            }));
         }
-        let Some(estimator) = estimator.as_mut() else {
-            continue;
+        let mut estimate = if let Some(fault) = verdict.fault {
+            // Nothing to measure in; the estimator keeps its reference for
+            // when the camera comes back.
+            frame_check::fault_estimate(fault, frame.seq, frame.capture_time_ns)
+        } else {
+            if estimator.is_none() {
+                let focal_px = focal_px.unwrap_or(frame.focal_px);
+                if focal_px <= 0.0 {
+                    bail!(
+                        "frame {} reports no focal length and none was given (--focal-px)",
+                        frame.seq
+                    );
+                }
+                estimator = Some(Estimator::new().with_intrinsics(Intrinsics {
+                    focal_px,
+                    cx_px: frame.cx_px,
+                    cy_px: frame.cy_px,
+                }));
+            }
+            let Some(estimator) = estimator.as_mut() else {
+                continue;
+            };
+            estimator.estimate(&image, frame.seq, frame.capture_time_ns)
         };
-        let mut estimate = estimator.estimate(&image, frame.seq, frame.capture_time_ns);
         drop(frame);
         estimate.processing_time_us =
             started.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;

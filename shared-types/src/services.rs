@@ -24,6 +24,13 @@ pub type Wakeup = event::PortFactory<ipc::Service>;
 
 /// Longest instance name.
 pub const INSTANCE_MAX_LEN: usize = 40;
+/// Longest topic name under the instance (`camera/frame`, a driver's own).
+pub const TOPIC_MAX_LEN: usize = 64;
+/// The camera's frame service under the instance, as pour-sim publishes it
+/// and perception reads it unless told another (`--camera-service`: a real
+/// camera driver publishes under its own name, a test's frame tamperer
+/// under another).
+pub const CAMERA_FRAMES: &str = "camera/frame";
 
 /// Event ids on the sim's wake-up service.
 pub mod wake_sim {
@@ -34,18 +41,22 @@ pub mod wake_sim {
 }
 
 /// Why a service or port could not be set up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ServiceError {
     /// The instance name is empty, too long, or not `[a-z0-9_-]`.
     #[error("instance name must be 1-{INSTANCE_MAX_LEN} characters of a-z, 0-9, '-' or '_'")]
     InvalidInstance,
+    /// A topic name is empty, too long, not `[a-z0-9_-/]`, or has an empty
+    /// part (`a//b`, a leading or trailing `/`).
+    #[error("topic name '{0}' must be 1-{TOPIC_MAX_LEN} characters of a-z, 0-9, '-', '_' or '/', with no empty part")]
+    InvalidTopic(String),
     /// iceoryx2 refused to create the node.
     #[error("cannot create iceoryx2 node: {0:?}")]
     Node(NodeCreationFailure),
     /// A publish-subscribe service could not be opened or created.
     #[error("cannot open service {topic}: {error:?}")]
     Topic {
-        topic: &'static str,
+        topic: String,
         error: PublishSubscribeOpenOrCreateError,
     },
     /// An event service could not be opened or created.
@@ -179,7 +190,7 @@ impl Instance {
     fn topic<T: std::fmt::Debug + ZeroCopySend>(
         &self,
         node: &Node<ipc::Service>,
-        topic: &'static str,
+        topic: &str,
         qos: Qos,
     ) -> Result<Topic<T>, ServiceError> {
         node.service_builder(&self.service_name(topic)?)
@@ -191,7 +202,10 @@ impl Instance {
             .max_subscribers(qos.subscribers)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|error| ServiceError::Topic { topic, error })
+            .map_err(|error| ServiceError::Topic {
+                topic: topic.to_string(),
+                error,
+            })
     }
 
     fn wakeup(
@@ -208,12 +222,15 @@ impl Instance {
             .map_err(|error| ServiceError::Event { topic, error })
     }
 
-    /// Camera frames, sim (or camera driver) to perception. Two buffered: a
-    /// slow reader gets the newest, never a queue of old frames.
+    /// Camera frames on topic `service` ([`CAMERA_FRAMES`] from pour-sim),
+    /// camera (sim or driver) to perception. Two buffered: a slow reader
+    /// gets the newest, never a queue of old frames.
     pub fn camera_frames(
         &self,
         node: &Node<ipc::Service>,
+        service: &str,
     ) -> Result<Topic<CameraFrame>, ServiceError> {
+        check_topic(service)?;
         let qos = Qos {
             history: 0,
             buffer: 2,
@@ -221,7 +238,7 @@ impl Instance {
             subscribers: 3,
             borrowed: 2,
         };
-        self.topic(node, "camera/frame", qos)
+        self.topic(node, service, qos)
     }
 
     /// Level estimates, perception to rt-control (and launch, for reports).
@@ -344,6 +361,24 @@ impl Instance {
     }
 }
 
+/// A topic name a caller gave (`--camera-service`): the instance's names
+/// are `[a-z0-9_-]` parts joined by `/`.
+fn check_topic(topic: &str) -> Result<(), ServiceError> {
+    let ok = !topic.is_empty()
+        && topic.len() <= TOPIC_MAX_LEN
+        && topic.split('/').all(|part| {
+            !part.is_empty()
+                && part
+                    .bytes()
+                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_')
+        });
+    if ok {
+        Ok(())
+    } else {
+        Err(ServiceError::InvalidTopic(topic.to_string()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -366,6 +401,32 @@ mod tests {
     }
 
     #[test]
+    fn topic_name_valid_works() {
+        for topic in [CAMERA_FRAMES, "camera/tampered", "realsense_d435/colour-1"] {
+            assert_eq!(check_topic(topic), Ok(()), "{topic}");
+        }
+    }
+
+    #[test]
+    fn topic_name_invalid_fails() {
+        let long = "a".repeat(TOPIC_MAX_LEN + 1);
+        for topic in [
+            "",
+            "/camera",
+            "camera/",
+            "camera//frame",
+            "Camera",
+            "a b",
+            &long,
+        ] {
+            assert!(
+                matches!(check_topic(topic), Err(ServiceError::InvalidTopic(_))),
+                "{topic}"
+            );
+        }
+    }
+
+    #[test]
     fn both_ends_open_the_same_services_works() {
         let instance = Instance::new(&format!("st-{}", std::process::id())).unwrap();
         let a = instance.node("a").unwrap();
@@ -377,7 +438,7 @@ mod tests {
         publisher.send_copy(LevelEstimate::empty(7, 9)).unwrap();
         let sample = subscriber.receive().unwrap().unwrap();
         assert_eq!(sample.frame_seq, 7);
-        let frames = instance.camera_frames(&a).unwrap();
+        let frames = instance.camera_frames(&a, CAMERA_FRAMES).unwrap();
         let events = instance.wake_sim(&b).unwrap();
         drop((frames, events));
     }

@@ -18,7 +18,7 @@ use crate::world::{World, WorldConfig};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::realtime::{enter_realtime, refusal_warning, RealtimeRequest};
-use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken};
+use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, Woken, CAMERA_FRAMES};
 use shared_types::{
     ArmCommand, ArmState, CameraFrame, FrameHeader, Instance, ScaleReading, Schedule, Validate,
     LAYOUT_VERSION,
@@ -74,7 +74,7 @@ pub fn run(config: &CellConfig) -> Result<()> {
     let node = instance.node("pour-sim")?;
     let state_topic = instance.arm_state(&node)?;
     let command_topic = instance.arm_command(&node)?;
-    let frame_topic = instance.camera_frames(&node)?;
+    let frame_topic = instance.camera_frames(&node, CAMERA_FRAMES)?;
     let estimate_topic = instance.level_estimates(&node)?;
     let scale_topic = instance.scale_readings(&node)?;
     let wake_rt_topic = instance.wake_rt_control(&node)?;

@@ -2,6 +2,9 @@
 //! cell for fast tuning and diagnosis: the same World, Arm, Renderer,
 //! Estimator and Controller, stepped in one thread with the cell's timing
 //! (1 kHz ticks, 60 Hz frames, camera latency), without shared memory.
+//! `frame_tamper` drives the `frame-tamper` binary: camera faults injected
+//! between pour-sim's camera and perception.
 
 pub mod cell;
+pub mod frame_tamper;
 pub mod twin;

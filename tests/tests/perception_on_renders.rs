@@ -419,3 +419,55 @@ fn perception_keeps_reference_over_a_missed_frame_works() {
     let after = show(&mut renderer, &mut estimator, &filled);
     assert!(after.container_present && !after.level_valid(), "{after:?}");
 }
+
+/// The camera check (`perception::frame_check`) never takes a working
+/// camera for a faulty one: every container (and none), every drink, each
+/// camera nominal and perturbed (light level, noise), filling up with the
+/// stream in front, over consecutive frames. Prints the largest black and
+/// saturated shares it saw, against the fault's `FAULT_SHARE_MIN`.
+#[test]
+fn frame_check_passes_working_camera_works() {
+    use perception::frame_check::FAULT_SHARE_MIN;
+    use perception::FrameCheck;
+    let (mut black, mut saturated) = (0.0f32, 0.0f32);
+    for &container in Container::list() {
+        let look = Container::load(container)
+            .unwrap()
+            .map(|c| container_look(&c));
+        let height_m = look
+            .as_ref()
+            .map_or(0.1, |l| l.container().inner_height_m());
+        for &name in CameraConfig::list() {
+            for seed in [0, 1, 2] {
+                let camera = CameraConfig::load(name).unwrap().perturbed(seed);
+                let mut renderer = Renderer::new(&camera, look.as_ref(), seed);
+                let mut frame = vec![0u8; renderer.frame_bytes()];
+                let (w, h) = renderer.size();
+                for &drink in Drink::list() {
+                    let drink = Drink::load(drink).unwrap();
+                    let mut check = FrameCheck::new();
+                    for k in 0..8u64 {
+                        let liquid_m = height_m * 0.12 * k as f64;
+                        let mut scene =
+                            scene(&drink, liquid_m, liquid_m, stream_on_odd(k, liquid_m));
+                        scene.container_present = look.is_some();
+                        renderer.render(&scene, &mut frame);
+                        let v = check.check(&Rgb8::new(w, h, &frame).unwrap());
+                        assert_eq!(
+                            v.fault, None,
+                            "{container} {} camera {name} seed {seed} frame {k}: {v:?}",
+                            drink.name
+                        );
+                        black = black.max(v.black_share);
+                        saturated = saturated.max(v.saturated_share);
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "working camera: black share at most {:.4}, saturated at most {:.4} (a fault from {FAULT_SHARE_MIN})",
+        black, saturated
+    );
+    assert!(black < FAULT_SHARE_MIN / 2.0 && saturated < FAULT_SHARE_MIN / 2.0);
+}

@@ -6,7 +6,7 @@
 use super::wire::{self, EstimatePath, FramePath, RunNames};
 use super::{BenchIpcError, SAMPLE_WAIT};
 use iceoryx2::prelude::*;
-use shared_types::services::{wait_wakeup, Woken};
+use shared_types::services::{wait_wakeup, Woken, CAMERA_FRAMES};
 use shared_types::ServiceError;
 use shared_types::{CameraFrame, LevelEstimate, Validate};
 use std::io::{ErrorKind, Read};
@@ -94,7 +94,7 @@ impl Ports {
             .create()
             .map_err(ServiceError::from)?;
         let frames = instance
-            .camera_frames(node)?
+            .camera_frames(node, CAMERA_FRAMES)?
             .subscriber_builder()
             .create()
             .map_err(ServiceError::from)?;

@@ -6,7 +6,7 @@
 use super::wire::{self, EstimatePath, FramePath, RunNames};
 use super::{BenchIpcError, Config, CONNECT_WAIT, FRAME_WARMUP, WARMUP};
 use iceoryx2::prelude::*;
-use shared_types::services::quiet_iceoryx2_log;
+use shared_types::services::{quiet_iceoryx2_log, CAMERA_FRAMES};
 use shared_types::CameraFrame;
 use shared_types::ServiceError;
 use std::io::Write;
@@ -40,7 +40,7 @@ pub fn run(config: &Config, receiver_pid: u32) -> Result<(), BenchIpcError> {
     let node = names.instance.node("perception")?;
     let estimate_topic = names.instance.level_estimates(&node)?;
     let wake_rt_topic = names.instance.wake_rt_control(&node)?;
-    let frame_topic = names.instance.camera_frames(&node)?;
+    let frame_topic = names.instance.camera_frames(&node, CAMERA_FRAMES)?;
     let wake_perception_topic = names.instance.wake_perception(&node)?;
     let estimates = estimate_topic
         .publisher_builder()

@@ -31,6 +31,8 @@ pub struct Renderer {
     base_seen: Vec<u8>,
     cavity: Cavity,
     noise: Vec<i8>,
+    /// Where the last frame's noise started in `noise`.
+    last_noise_offset: Option<usize>,
     rng: Pcg64Mcg,
     exposure: Exposure,
     frame_period_s: f64,
@@ -135,6 +137,7 @@ impl Renderer {
                 sky_rgb: bg.sky_rgb(),
             },
             noise,
+            last_noise_offset: None,
             rng,
             exposure,
             frame_period_s: 1.0 / config.image.frame_rate_hz,
@@ -212,7 +215,9 @@ impl Renderer {
         let step = sensor::gain_step(gain_wanted);
         let gain = sensor::step_gain(step);
         self.last_gain = f64::from(gain);
-        let offset = self.rng.gen_range(0..NOISE_OFFSETS);
+        let offset =
+            sensor::noise_offset(self.rng.gen_range(0..NOISE_OFFSETS), self.last_noise_offset);
+        self.last_noise_offset = Some(offset);
         let noise = &self.noise[offset..offset + n * 3];
         let look = self.look.as_ref().filter(|_| scene.container_present);
         let image = if look.is_some() {

@@ -3,7 +3,10 @@
 //! the gain applied to the static image, and sensor noise.
 //!
 //! The noise is a fixed table drawn once and read from a random offset
-//! each frame: as good as fresh noise for a camera, and far cheaper.
+//! each frame: as good as fresh noise for a camera, and far cheaper. Two
+//! frames in a row never read the same offset: a real sensor's noise is
+//! never the same twice, and perception takes an image repeated bit for
+//! bit for a frozen camera.
 
 use rand::Rng;
 use rand_pcg::Pcg64Mcg;
@@ -51,6 +54,17 @@ impl Exposure {
             })
             .sum();
         self.base * (1.0 + self.drift * wobble)
+    }
+}
+
+/// The offset a frame reads its noise from, `drawn` unless that is the
+/// previous frame's: then the next one (the draw itself, and so the rest of
+/// the seeded stream, stays as it was).
+pub(super) fn noise_offset(drawn: usize, previous: Option<usize>) -> usize {
+    if Some(drawn) == previous {
+        (drawn + 1) % NOISE_OFFSETS
+    } else {
+        drawn
     }
 }
 

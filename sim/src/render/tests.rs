@@ -192,6 +192,31 @@ fn render_exposure_drifts_slowly_under_seed_works() {
 }
 
 #[test]
+fn render_still_scene_never_repeats_a_frame_works() {
+    // The offset drawn again is moved on, any other kept as drawn.
+    assert_eq!(sensor::noise_offset(17, Some(17)), 18);
+    assert_eq!(
+        sensor::noise_offset(sensor::NOISE_OFFSETS - 1, Some(sensor::NOISE_OFFSETS - 1)),
+        0
+    );
+    assert_eq!(sensor::noise_offset(17, Some(16)), 17);
+    assert_eq!(sensor::noise_offset(17, None), 17);
+    // A still scene at a steady exposure: only the sensor's noise changes,
+    // and it changes every frame (perception takes a repeat for a frozen
+    // camera).
+    let camera = CameraConfig::default();
+    let mut renderer = Renderer::new(&camera, Some(&cup()), 3);
+    let mut previous = vec![0u8; renderer.frame_bytes()];
+    let mut frame = vec![0u8; renderer.frame_bytes()];
+    renderer.render(&coke(0.04, 0.04), &mut previous);
+    for k in 0..40 {
+        renderer.render(&coke(0.04, 0.04), &mut frame);
+        assert_ne!(frame, previous, "frame {k} repeats the one before");
+        std::mem::swap(&mut frame, &mut previous);
+    }
+}
+
+#[test]
 fn render_exposure_scales_the_frame_works() {
     let camera = CameraConfig::default().noiseless();
     let mut renderer = Renderer::new(&camera, Some(&cup()), 1);
