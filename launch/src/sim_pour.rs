@@ -183,16 +183,13 @@ pub fn run(p: &SimPour) -> std::result::Result<Summary, Failure> {
     check_request(p).map_err(invalid)?;
     let dir = binary_dir();
     let bins = (|| -> Result<_> {
+        let sim_bin = sibling(&dir, "pour-sim")?;
         let perception_bin = match &p.perception_bin {
             Some(path) if path.is_file() => path.clone(),
             Some(path) => bail!("--perception {}: no such file", path.display()),
             None => sibling(&dir, "perception")?,
         };
-        Ok((
-            sibling(&dir, "pour-sim")?,
-            perception_bin,
-            sibling(&dir, "rt-control")?,
-        ))
+        Ok((sim_bin, perception_bin, sibling(&dir, "rt-control")?))
     })()
     .map_err(start_failed)?;
     check_with_sim(&bins.0, p).map_err(invalid)?;
@@ -613,7 +610,7 @@ fn operator_line(
             d.name, d.how
         ),
         (None, Some(f)) => format!(
-            "the pour was stopped on {} ({controller_outcome}), {can}",
+            "the pour was stopped ({controller_outcome}): {}; {can}",
             f.describe()
         ),
         (None, None) => format!("the pour ended {controller_outcome}, {can}"),

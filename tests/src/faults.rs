@@ -22,6 +22,9 @@ pub enum Injection {
     RogueAsPerception(&'static str),
     /// `rogue-estimates --second-publisher` beside the real perception.
     SecondPublisher,
+    /// `frame-tamper` between pour-sim's camera and the real perception,
+    /// with this POUR_FRAME_FAULT (from frame 300, 5 s in).
+    FrameTamper(&'static str),
     /// This signal to the child `process` of `pour`, mid-pour; `then_cont`:
     /// SIGCONT this long (ms, wall) after.
     Signal {
@@ -61,6 +64,16 @@ pub fn cases() -> Vec<Case> {
         injection: Injection::RogueAsPerception(mode),
         realtime: false,
         outcome: "perception_fault",
+        fault,
+        line_names,
+        target_pct: 60.0,
+        args: &[],
+    };
+    let frame = |name, mode, outcome, fault, line_names| Case {
+        name,
+        injection: Injection::FrameTamper(mode),
+        realtime: false,
+        outcome,
         fault,
         line_names,
         target_pct: 60.0,
@@ -148,6 +161,34 @@ pub fn cases() -> Vec<Case> {
             "flood",
             "estimate_flood",
             "frame rate",
+        ),
+        frame(
+            "camera frozen",
+            "freeze",
+            "camera_fault",
+            "camera_frozen",
+            "froze",
+        ),
+        frame(
+            "camera black",
+            "black",
+            "camera_fault",
+            "camera_dark",
+            "black",
+        ),
+        frame(
+            "camera saturated",
+            "saturate",
+            "camera_fault",
+            "camera_saturated",
+            "saturated",
+        ),
+        frame(
+            "camera stops",
+            "stop",
+            "perception_timeout",
+            "none",
+            "perception_timeout",
         ),
         Case {
             name: "second estimate publisher",
@@ -272,11 +313,17 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
             .env("POUR_ROGUE_AFTER_LEVEL", INJECT_AT_LEVEL.to_string())
             .env("POUR_ROGUE_REPORT", &report);
     }
+    if let Injection::FrameTamper(mode) = case.injection {
+        pour.arg("--perception")
+            .arg(bin("frame-tamper"))
+            .env(crate::frame_tamper::FAULT_ENV, mode)
+            .env(crate::frame_tamper::REPORT_ENV, &report);
+    }
     let child = pour.spawn().map_err(|e| format!("starting pour: {e}"))?;
     let pid = child.id();
-    if !matches!(
+    if matches!(
         case.injection,
-        Injection::RogueAsPerception(_) | Injection::Scene { .. }
+        Injection::SecondPublisher | Injection::Signal { .. }
     ) {
         // The launcher refuses to start beside another live node of its
         // instance: the injector's come up once the cell runs (pour-sim is
@@ -293,7 +340,7 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     let mut injected_ns = None;
     let mut signalled_at = None;
     match case.injection {
-        Injection::RogueAsPerception(_) => {}
+        Injection::RogueAsPerception(_) | Injection::FrameTamper(_) => {}
         Injection::Scene { at_ms } => injected_ns = at_ms.map(|ms| ms * 1_000_000),
         Injection::SecondPublisher => {
             rogue = Some(
@@ -345,6 +392,11 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     if let Some(mut r) = rogue {
         let _ = r.kill();
         let _ = r.wait();
+    }
+    if let Injection::FrameTamper(_) = case.injection {
+        injected_ns = crate::frame_tamper::Injection::read(&report)
+            .ok()
+            .map(|i| i.capture_time_ns);
     }
     if injected_ns.is_none() {
         injected_ns = std::fs::read_to_string(&report)

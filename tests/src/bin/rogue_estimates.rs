@@ -107,7 +107,7 @@ fn run() -> Result<()> {
         .subscriber_builder()
         .create()?;
     let frames = instance
-        .camera_frames(&node)?
+        .camera_frames(&node, shared_types::services::CAMERA_FRAMES)?
         .subscriber_builder()
         .create()?;
     let wake_me = instance
