@@ -386,7 +386,12 @@ fn run_cell(
         }
         let sim_s = watch.sim_time_s();
         if let Some(a) = aborting {
-            if watch.finished().is_some() || a.elapsed() > ABORT_GRACE {
+            // A recovery is over with the can upright (a reflex on its way
+            // finishes the request too, and the recovery clears it).
+            let over = watch
+                .finished()
+                .is_some_and(|s| recovery.is_none() || upright(&s));
+            if over || a.elapsed() > ABORT_GRACE {
                 break;
             }
             continue;
@@ -716,6 +721,12 @@ const READINGS_KEPT: usize = 512;
 impl Watch {
     fn status_seen(&mut self, s: ControllerStatus) {
         self.status = Some(s);
+        if s.stage() != Some(Stage::Finished) {
+            // The controller took the request up again (a recovery
+            // controller's abort after clearing a reflex): not over yet.
+            self.finished_status = None;
+            self.final_reading = None;
+        }
         if self.decided_ns.is_none() && s.outcome() != Some(Outcome::Pending) {
             self.decided_ns = Some(s.time_ns);
         }

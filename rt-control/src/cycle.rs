@@ -24,12 +24,17 @@ use std::time::{Duration, Instant};
 /// Longest block on the tick event before looking at signals and at the
 /// robot's clock again.
 const WAIT: Duration = Duration::from_millis(10);
-/// No tick for this long mid-request and the robot is lost, in real time
-/// (a Panda that misses 50 ticks has stopped on its own reflex anyway).
-const REALTIME_CLOCK_LOST: Duration = Duration::from_millis(50);
+/// No tick for this long mid-request and the robot is lost, in real time.
+/// A second line of defence: the launcher sees a dead robot process within
+/// its 2 ms poll, and a Panda stops on its own reflex after 20 missed
+/// commands; this must not trip on a simulated robot that renders late on
+/// a loaded host (50 ms did, under two builds and a hog).
+const REALTIME_CLOCK_LOST: Duration = Duration::from_millis(200);
 /// ... in lockstep, where the clock may wait on a slow perception
 /// (`Schedule::LOCKSTEP_ESTIMATE_WAIT`) or a slow render.
 const LOCKSTEP_CLOCK_LOST: Duration = Duration::from_secs(5);
+/// A takeover is over once the can is this close to upright, rad (1 deg).
+const TAKEOVER_UPRIGHT_RAD: f64 = 0.017_453_292_519_943_295;
 /// Exit status when the robot's clock stopped mid-request.
 pub const EXIT_ROBOT_LOST: i32 = 3;
 /// At most this many missed ticks are caught up (more than 20 in a row and
@@ -240,12 +245,20 @@ pub fn run(
             // Stopped from outside mid-pour: the can comes upright first.
             request = Some(shared_types::PourRequest::abort(controller.request_id()));
         }
+        // A takeover lasts until the can is upright under its request: any
+        // reflex on the way (the arm was still moving when this process
+        // took over, and a command from where it stands is a jump) is
+        // cleared, and once the arm runs and the controller is at rest
+        // with the can tilted, the takeover's abort brings it upright.
         let error_recovery = recovering.is_some() && state.faults != 0;
-        if let (Some(id), 0) = (recovering, state.faults) {
-            // The reflex is cleared: the abort of the takeover request
-            // brings the can upright from wherever it stopped.
-            request = Some(shared_types::PourRequest::abort(id));
-            recovering = None;
+        if let Some(id) = recovering {
+            let tilt_rad = tilt_from_q7(state.q_rad[POUR_JOINT]);
+            let at_rest = matches!(controller.stage(), Stage::Idle | Stage::Finished);
+            if at_rest && controller.request_id() == id && tilt_rad.abs() < TAKEOVER_UPRIGHT_RAD {
+                recovering = None;
+            } else if state.faults == 0 && at_rest && request.is_none() {
+                request = Some(shared_types::PourRequest::abort(id));
+            }
         }
         // Ticks this process did not see (it was late) still passed on the
         // robot: step through them, as libfranka's callback advances by the

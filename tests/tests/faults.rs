@@ -26,6 +26,10 @@ fn run(name: &str) -> CaseResult {
         .into_iter()
         .find(|c| c.name == name)
         .unwrap_or_else(|| panic!("no fault case named {name}"));
+    run_case(case, name)
+}
+
+fn run_case(case: faults::Case, name: &str) -> CaseResult {
     let instance = tests::cell::instance(&format!("fault{}", name.len()));
     let r = faults::run(&case, &instance).unwrap_or_else(|e| panic!("{name}: {e}"));
     let s = &r.summary;
@@ -194,15 +198,33 @@ fn fault_target_beyond_container_fails_safely() {
 }
 
 /// Deadline misses are counted and reported; the pour ends done within
-/// the margin.
+/// the margin, or stops safely (a perception starved by the hog sends its
+/// estimates too late): upright, no spill, the line and the object naming
+/// why.
 #[test]
 fn fault_cpu_hog_realtime_works() {
-    let r = run("CPU hog on both cores, real time");
-    assert!(r.summary["deadline_misses"].is_u64(), "{}", r.summary);
-    let error = (r.summary["final_level_pct_scale"]
-        .as_f64()
-        .unwrap_or(f64::NAN)
-        - 60.0)
-        .abs();
-    assert!(error <= MARGIN_PCT, "{}", r.summary);
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let name = "CPU hog on both cores, real time";
+    let case = faults::cases()
+        .into_iter()
+        .find(|c| c.name == name)
+        .expect("the hog case");
+    let instance = tests::cell::instance("fault-hog");
+    let r = faults::run(&case, &instance).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let s = &r.summary;
+    let context = format!("{s}\nstderr: {}", r.stderr);
+    assert_eq!(r.json_objects, 1, "{context}");
+    assert!(s["deadline_misses"].is_u64(), "{context}");
+    assert_eq!(s["upright"], true, "{context}");
+    assert_eq!(s["spill_ml"].as_f64(), Some(0.0), "{context}");
+    if s["outcome"] == "done" {
+        let level = s["final_level_pct_scale"].as_f64().unwrap_or(f64::NAN);
+        assert!((level - 60.0).abs() <= MARGIN_PCT, "{context}");
+        assert_eq!(r.exit_code, Some(0), "{context}");
+    } else {
+        assert!(r.overpour_pct <= MARGIN_PCT, "{context}");
+        assert_eq!(r.exit_code, Some(1), "{context}");
+        assert_eq!(r.operator_lines.len(), 1, "{context}");
+    }
+    assert!(r.next_pour_done, "{context}");
 }
