@@ -27,7 +27,14 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     match perception::node::run(&args.instance, &args.camera_service, args.focal_px) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(perception::node::Ended::Stopped) => ExitCode::SUCCESS,
+        Ok(perception::node::Ended::CameraLost) => {
+            eprintln!(
+                "perception: no camera frame for {} s: the camera (or the robot with it) is gone; stopping",
+                perception::node::CAMERA_LOST.as_secs()
+            );
+            ExitCode::from(perception::node::EXIT_CAMERA_LOST)
+        }
         Err(e) => {
             eprintln!("perception: {e:#}");
             ExitCode::FAILURE

@@ -13,11 +13,28 @@ use std::time::{Duration, Instant};
 
 /// How long to block on the wake-up event before looking at signals again.
 const WAIT: Duration = Duration::from_millis(100);
+/// No frame for this long after frames came, and the camera (pour-sim, or
+/// a camera driver) is taken as gone: perception stops by itself, exit
+/// status [`EXIT_CAMERA_LOST`]. Longer than a lockstep clock's wait for a
+/// perception that does not answer (2 s), so that a camera that only
+/// stops is the controller's estimate deadline's to catch, not this.
+pub const CAMERA_LOST: Duration = Duration::from_secs(5);
+/// Exit status when the camera is gone.
+pub const EXIT_CAMERA_LOST: u8 = 3;
+
+/// How the perception loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// SIGTERM or SIGINT.
+    Stopped,
+    /// No frame for [`CAMERA_LOST`] after frames had come.
+    CameraLost,
+}
 
 /// Runs until SIGTERM or SIGINT, reading frames from `camera_service`
 /// under the instance (`services::CAMERA_FRAMES` for pour-sim's camera).
 /// `focal_px` overrides the focal length the frames report.
-pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Result<()> {
+pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Result<Ended> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("perception")?;
@@ -38,9 +55,13 @@ pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Resul
     let mut frame_check = FrameCheck::new();
     let mut sequence = SequenceCheck::new();
     let mut refused = 0u64;
+    let mut last_frame_at: Option<Instant> = None;
     loop {
         if node.wait(Duration::ZERO).is_err() {
-            return Ok(());
+            return Ok(Ended::Stopped);
+        }
+        if last_frame_at.is_some_and(|t| t.elapsed() > CAMERA_LOST) {
+            return Ok(Ended::CameraLost);
         }
         if wait_wakeup(&wake_me, WAIT).map_err(|e| anyhow::anyhow!("waiting for frames: {e:?}"))?
             == Woken::Interrupted
@@ -54,6 +75,7 @@ pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Resul
         }
         let Some(frame) = newest else { continue };
         let started = Instant::now();
+        last_frame_at = Some(started);
         if let Err(why) = frame.validate().and_then(|()| sequence.accept(frame.seq)) {
             refused += 1;
             if refused.is_power_of_two() {
