@@ -25,6 +25,23 @@ fn unknown_drink_fails() {
     assert!(err.contains("lemonade") && err.contains("coke"), "{err}");
 }
 
+/// `--json` keeps its one object when no pour could run: the outcome and
+/// the operator's line in it, exit status 2.
+#[test]
+fn unknown_drink_json_object_fails() {
+    let output = pour_sim(&instance("bad-drink-json"), &["--drink", "lemonade"]);
+    assert_eq!(output.status.code(), Some(2));
+    let s = summary(&output);
+    assert_eq!(s["outcome"], "invalid_request", "{s}");
+    assert_eq!(s["drink"], "lemonade", "{s}");
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(
+        s["error"].as_str(),
+        err.trim().strip_prefix("pour: "),
+        "{s} {err}"
+    );
+}
+
 #[test]
 fn target_out_of_range_fails() {
     for target in ["150", "-5", "0"] {
