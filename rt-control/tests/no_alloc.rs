@@ -10,51 +10,11 @@ mod common;
 use common::*;
 use rt_control::LevelSource;
 use shared_types::{Outcome, Stage};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-
-static ALLOCATIONS_IN_STEP: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // const-initialised and without a destructor: safe to read inside the
-    // allocator, it never allocates itself.
-    static IN_STEP: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if IN_STEP.with(Cell::get) {
-        ALLOCATIONS_IN_STEP.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        count();
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+mod counting;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting::Counting = counting::Counting;
 
 fn pour_counting(level_source: LevelSource) -> (u64, Run) {
     let mut steps = 0u64;
@@ -71,9 +31,7 @@ fn pour_counting(level_source: LevelSource) -> (u64, Run) {
             ..Scenario::default()
         },
         |controller, inputs, outputs| {
-            IN_STEP.with(|f| f.set(true));
-            controller.step(inputs, outputs);
-            IN_STEP.with(|f| f.set(false));
+            counting::counted(|| controller.step(inputs, outputs));
             steps += 1;
         },
     );
@@ -90,13 +48,11 @@ fn step_never_allocates_works() {
         // The estimator ran through the pour, whichever source acted.
         let estimator = run.controller.level_estimator();
         assert!(estimator.now().is_some_and(|l| l.samples > 1000));
-        assert_eq!(ALLOCATIONS_IN_STEP.load(Ordering::Relaxed), 0);
+        assert_eq!(counting::allocations(), 0);
     }
 
     // The counter does count: an allocation in the window is seen.
-    IN_STEP.with(|f| f.set(true));
-    let v: Vec<u8> = Vec::with_capacity(16);
-    IN_STEP.with(|f| f.set(false));
+    let v: Vec<u8> = counting::counted(|| Vec::with_capacity(16));
     drop(v);
-    assert!(ALLOCATIONS_IN_STEP.load(Ordering::Relaxed) >= 1);
+    assert!(counting::allocations() >= 1);
 }
