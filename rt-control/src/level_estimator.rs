@@ -41,7 +41,7 @@
 //! nalgebra's fixed-size ones.
 
 use crate::can_model::CanModel;
-use crate::level_filter::{OUTLIERS_BEFORE_RESTART, OUTLIER_LEVEL};
+use crate::level_filter::{HighOutliers, OUTLIER_LEVEL};
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 use shared_types::NS_PER_MS;
@@ -445,8 +445,8 @@ pub struct LevelEstimator {
     /// while no frame has been taken in since the (re)start.
     capture: Option<(u64, f64)>,
     samples: usize,
-    refused_in_row: u32,
-    refused: [f64; OUTLIERS_BEFORE_RESTART as usize],
+    /// High outliers refused in a row.
+    high: HighOutliers,
 }
 
 impl LevelEstimator {
@@ -463,8 +463,7 @@ impl LevelEstimator {
             foam: Channel::new(config.foam_noise, config.foam_rate_noises(), false),
             capture: None,
             samples: 0,
-            refused_in_row: 0,
-            refused: [0.0; OUTLIERS_BEFORE_RESTART as usize],
+            high: HighOutliers::new(),
         }
     }
 
@@ -473,7 +472,7 @@ impl LevelEstimator {
     pub fn clear(&mut self) {
         self.capture = None;
         self.samples = 0;
-        self.refused_in_row = 0;
+        self.high.clear();
         let c = self.config;
         let (gl, gf) = (self.liquid, self.foam);
         self.liquid = Channel::new(c.liquid_noise, c.liquid_rate_noises(), true);
@@ -608,22 +607,13 @@ impl LevelEstimator {
             return FrameVerdict::Outlier;
         }
         if nu > gate {
-            let n = OUTLIERS_BEFORE_RESTART as usize;
-            self.refused.rotate_left(1);
-            self.refused[n - 1] = liquid_level;
-            self.refused_in_row += 1;
-            let agree = self.refused_in_row >= OUTLIERS_BEFORE_RESTART
-                && self
-                    .refused
-                    .iter()
-                    .all(|v| (v - liquid_level).abs() <= OUTLIER_LEVEL);
-            if !agree {
+            if !self.high.refuse(liquid_level) {
                 return FrameVerdict::Outlier;
             }
             self.restart_at(capture_time_ns, liquid_level, foam_top_level);
             return FrameVerdict::Restarted;
         }
-        self.refused_in_row = 0;
+        self.high.clear();
         let dt_s = (capture_time_ns - last_capture) as f64 / NS_PER_S;
         let keep = (-dt_s / (self.config.gain_memory_ms.max(1) as f64 * 1e-3)).exp();
         for (channel, prior, level) in [
@@ -643,7 +633,7 @@ impl LevelEstimator {
 
     /// Starts both levels at this frame.
     fn restart_at(&mut self, capture_time_ns: u64, liquid_level: f64, foam_top_level: f64) {
-        self.refused_in_row = 0;
+        self.high.clear();
         self.liquid.start(liquid_level);
         self.foam.start(foam_top_level);
         let landing = self.landing_at(capture_time_ns);

@@ -86,9 +86,8 @@ pub struct LevelFilter {
     len: usize,
     newest_seq: Option<u64>,
     fit: Option<LevelFit>,
-    /// Outliers refused in a row (see `push`), and the newest of them.
-    refused_in_row: u32,
-    refused: [f64; OUTLIERS_BEFORE_RESTART as usize],
+    /// High outliers refused in a row (see `push`).
+    high: HighOutliers,
 }
 
 /// An estimate further than this from the fit's prediction (fraction of
@@ -101,6 +100,43 @@ pub const OUTLIER_LEVEL: f64 = 0.06;
 /// ages toward the controller's deadline.
 pub const OUTLIERS_BEFORE_RESTART: u32 = 3;
 
+/// High outliers refused in a row, and the newest of them: a level that
+/// jumped up for real shows as [`OUTLIERS_BEFORE_RESTART`] of them that
+/// agree with each other (within [`OUTLIER_LEVEL`]). Shared by the
+/// least-squares filter and the level estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct HighOutliers {
+    in_row: u32,
+    levels: [f64; OUTLIERS_BEFORE_RESTART as usize],
+}
+
+impl HighOutliers {
+    pub(crate) const fn new() -> HighOutliers {
+        HighOutliers {
+            in_row: 0,
+            levels: [0.0; OUTLIERS_BEFORE_RESTART as usize],
+        }
+    }
+
+    /// Refuses `level` as a high outlier; true when it and the ones
+    /// before it agree: the level is really there, start again on it.
+    pub(crate) fn refuse(&mut self, level: f64) -> bool {
+        self.levels.rotate_left(1);
+        self.levels[self.levels.len() - 1] = level;
+        self.in_row += 1;
+        self.in_row >= OUTLIERS_BEFORE_RESTART
+            && self
+                .levels
+                .iter()
+                .all(|v| (v - level).abs() <= OUTLIER_LEVEL)
+    }
+
+    /// A level was taken: the streak is over.
+    pub(crate) fn clear(&mut self) {
+        self.in_row = 0;
+    }
+}
+
 impl LevelFilter {
     /// An empty filter fitting over the last `window_ms` of capture time.
     pub fn new(window_ms: u64) -> LevelFilter {
@@ -111,8 +147,7 @@ impl LevelFilter {
             len: 0,
             newest_seq: None,
             fit: None,
-            refused_in_row: 0,
-            refused: [0.0; OUTLIERS_BEFORE_RESTART as usize],
+            high: HighOutliers::new(),
         }
     }
 
@@ -147,23 +182,14 @@ impl LevelFilter {
                 return false;
             }
             if liquid_level > predicted + OUTLIER_LEVEL {
-                let n = OUTLIERS_BEFORE_RESTART as usize;
-                self.refused.rotate_left(1);
-                self.refused[n - 1] = liquid_level;
-                self.refused_in_row += 1;
-                let agree = self.refused_in_row >= OUTLIERS_BEFORE_RESTART
-                    && self
-                        .refused
-                        .iter()
-                        .all(|v| (v - liquid_level).abs() <= OUTLIER_LEVEL);
-                if !agree {
+                if !self.high.refuse(liquid_level) {
                     self.newest_seq = Some(frame_seq);
                     return false;
                 }
                 self.len = 0;
             }
         }
-        self.refused_in_row = 0;
+        self.high.clear();
         self.newest = if self.len == 0 {
             0
         } else {
