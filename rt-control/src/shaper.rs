@@ -273,14 +273,20 @@ mod tests {
         assert!((1000..1100).contains(&ticks), "{ticks}");
     }
 
-    #[test]
-    fn shaper_stopping_position_stops_without_reversal_works() {
+    /// A shaper `ticks` into a move from upright to 2 rad.
+    fn heading_for_2_rad(ticks: usize) -> TiltShaper {
         let mut s = TiltShaper::new(LIMITS, 1e-3);
         s.reset(0.0);
         s.set_goal(2.0);
-        for _ in 0..300 {
+        for _ in 0..ticks {
             s.step();
         }
+        s
+    }
+
+    #[test]
+    fn shaper_stopping_position_stops_without_reversal_works() {
+        let mut s = heading_for_2_rad(300);
         let stop = s.stopping_position_rad();
         assert!(stop > s.position_rad());
         s.set_goal(stop);
@@ -299,12 +305,7 @@ mod tests {
         // acceleration is held: the closed form and Ruckig's own
         // trajectory to that goal agree, with no reversal.
         for ticks in [10, 100] {
-            let mut s = TiltShaper::new(LIMITS, 1e-3);
-            s.reset(0.0);
-            s.set_goal(2.0);
-            for _ in 0..ticks {
-                s.step();
-            }
+            let mut s = heading_for_2_rad(ticks);
             assert!(s.acceleration_rad_s2() > 0.0);
             let stop = s.stopping_position_rad();
             s.set_goal(stop);
@@ -321,12 +322,7 @@ mod tests {
     #[test]
     fn shaper_brake_reaches_rest_works() {
         // The fallback (a non-finite goal here) stops within limits.
-        let mut s = TiltShaper::new(LIMITS, 1e-3);
-        s.reset(0.0);
-        s.set_goal(2.0);
-        for _ in 0..300 {
-            s.step();
-        }
+        let mut s = heading_for_2_rad(300);
         let stop = s.stopping_position_rad();
         s.set_goal(f64::NAN);
         for _ in 0..1000 {
