@@ -21,6 +21,9 @@ mod receiver;
 mod sender;
 mod wire;
 
+/// CLOCK_MONOTONIC, ns (the clock `pour bench rt` keeps its deadlines on too).
+pub use wire::monotonic_ns;
+
 use crate::supervisor::{self, Cell, SupervisorError};
 use hdrhistogram::Histogram;
 use iceoryx2::port::listener::ListenerWaitError;

@@ -91,18 +91,6 @@ const TARGET_LEVEL: f32 = 0.6;
 /// glass to be seen (the frames in flight still show the full one).
 const NEXT_POUR_AFTER_TICKS: u64 = 300;
 
-fn mono_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: ts is a valid timespec for clock_gettime to write.
-    unsafe {
-        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
-    }
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 /// Sleeps until `deadline_ns` on CLOCK_MONOTONIC (absolute: no drift).
 fn sleep_until(deadline_ns: u64) {
     let ts = libc::timespec {
@@ -226,11 +214,11 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
     let mut last_status: Option<ControllerStatus> = None;
     let mut pours_finished = 0u64;
     let mut next_request_at: Option<u64> = None;
-    let start_ns = mono_ns() + NS_PER_MS;
+    let start_ns = crate::bench_ipc::monotonic_ns() + NS_PER_MS;
     for tick in 0..ticks {
         let due_ns = start_ns + tick * NS_PER_MS;
         sleep_until(due_ns);
-        let woke_ns = mono_ns();
+        let woke_ns = crate::bench_ipc::monotonic_ns();
         jitter.saturating_record(woke_ns.saturating_sub(due_ns).max(1));
 
         // The toy world: the tilt follows the command, the glass fills.
@@ -247,15 +235,12 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
                 break;
             }
             frames.pop_front();
-            estimates.send_copy(LevelEstimate {
-                flags: LevelEstimate::FLAG_LEVEL_VALID,
-                liquid_level: seen as f32,
-                foam_top_level: seen as f32,
-                confidence: 0.9,
-                container_present: true,
-                container_transparent: true,
-                ..LevelEstimate::empty(capture_tick, schedule.time_ns(capture_tick))
-            })?;
+            estimates.send_copy(LevelEstimate::seen(
+                capture_tick,
+                schedule.time_ns(capture_tick),
+                seen as f32,
+                seen as f32,
+            ))?;
         }
         states.send_copy(ArmState {
             layout_version: LAYOUT_VERSION,
@@ -268,7 +253,7 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
             lost_commands: lost_in_a_row,
             reserved: 0,
         })?;
-        let sent_ns = mono_ns();
+        let sent_ns = crate::bench_ipc::monotonic_ns();
         wake_rt.notify()?;
         let answer_by_ns = due_ns + NS_PER_MS - ANSWER_MARGIN_NS;
         let mut answered = false;
@@ -279,7 +264,7 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
                     answered = true;
                 }
             }
-            let now = mono_ns();
+            let now = crate::bench_ipc::monotonic_ns();
             if answered || now >= answer_by_ns {
                 break;
             }
@@ -291,7 +276,11 @@ pub fn run(bench: &RtBench) -> Result<RtFigures> {
             }
         }
         if answered {
-            round_trip.saturating_record(mono_ns().saturating_sub(sent_ns).max(1));
+            round_trip.saturating_record(
+                crate::bench_ipc::monotonic_ns()
+                    .saturating_sub(sent_ns)
+                    .max(1),
+            );
             lost_in_a_row = 0;
         } else {
             misses += 1;

@@ -53,15 +53,12 @@ fn pours(ticks: u64, pace: Option<Duration>) -> (Vec<u64>, u64) {
             .is_some_and(|(t, _)| t + LATENCY_TICKS < tick)
         {
             if let Some((t, seen)) = frames.pop_front() {
-                estimate = Some(LevelEstimate {
-                    flags: LevelEstimate::FLAG_LEVEL_VALID,
-                    liquid_level: seen as f32,
-                    foam_top_level: seen as f32,
-                    confidence: 0.9,
-                    container_present: true,
-                    container_transparent: true,
-                    ..LevelEstimate::empty(t / FRAME_EVERY_TICKS, t * NS_PER_MS)
-                });
+                estimate = Some(LevelEstimate::seen(
+                    t / FRAME_EVERY_TICKS,
+                    t * NS_PER_MS,
+                    seen as f32,
+                    seen as f32,
+                ));
             }
         }
         let inputs = Inputs {

@@ -113,15 +113,7 @@ mod tests {
     };
 
     fn estimate(seq: u64) -> LevelEstimate {
-        LevelEstimate {
-            flags: LevelEstimate::FLAG_LEVEL_VALID,
-            liquid_level: 0.3,
-            foam_top_level: 0.3,
-            confidence: 0.9,
-            container_present: true,
-            container_transparent: true,
-            ..LevelEstimate::empty(seq, seq * PERIOD_NS)
-        }
+        LevelEstimate::seen(seq, seq * PERIOD_NS, 0.3, 0.3)
     }
 
     /// Estimate `seq` arriving 25 ms after its capture.

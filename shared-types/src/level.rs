@@ -83,6 +83,26 @@ impl LevelEstimate {
         }
     }
 
+    /// A valid estimate of a transparent container seen at these levels
+    /// (confidence 0.9): what a stand-in perception (a bench, a test, a
+    /// fault injector) sends.
+    pub fn seen(
+        frame_seq: u64,
+        capture_time_ns: u64,
+        liquid_level: f32,
+        foam_top_level: f32,
+    ) -> LevelEstimate {
+        LevelEstimate {
+            flags: Self::FLAG_LEVEL_VALID,
+            liquid_level,
+            foam_top_level,
+            confidence: 0.9,
+            container_present: true,
+            container_transparent: true,
+            ..LevelEstimate::empty(frame_seq, capture_time_ns)
+        }
+    }
+
     /// True when the levels may be used for control.
     pub fn level_valid(&self) -> bool {
         self.flags & Self::FLAG_LEVEL_VALID != 0

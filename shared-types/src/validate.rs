@@ -254,15 +254,7 @@ mod tests {
     use crate::FixedName;
 
     fn estimate() -> LevelEstimate {
-        LevelEstimate {
-            flags: LevelEstimate::FLAG_LEVEL_VALID,
-            liquid_level: 0.4,
-            foam_top_level: 0.45,
-            confidence: 0.9,
-            container_present: true,
-            container_transparent: true,
-            ..LevelEstimate::empty(1, 1_000_000)
-        }
+        LevelEstimate::seen(1, 1_000_000, 0.4, 0.45)
     }
 
     #[test]

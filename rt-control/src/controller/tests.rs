@@ -6,15 +6,7 @@ use shared_types::{FixedName, Validate};
 const MS: u64 = NS_PER_MS;
 
 fn estimate(seq: u64, capture_ns: u64, level: f32) -> LevelEstimate {
-    LevelEstimate {
-        flags: LevelEstimate::FLAG_LEVEL_VALID,
-        liquid_level: level,
-        foam_top_level: level,
-        confidence: 0.9,
-        container_present: true,
-        container_transparent: true,
-        ..LevelEstimate::empty(seq, capture_ns)
-    }
+    LevelEstimate::seen(seq, capture_ns, level, level)
 }
 
 fn tick(

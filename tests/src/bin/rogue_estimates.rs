@@ -193,13 +193,14 @@ fn truthful(seq: u64, capture_ns: u64, truth: Option<&ScaleReading>) -> LevelEst
     };
     let liquid = t.truth_level.clamp(0.0, 1.0);
     LevelEstimate {
-        flags: LevelEstimate::FLAG_LEVEL_VALID,
-        liquid_level: liquid,
-        foam_top_level: t.truth_foam_top_level.clamp(liquid, 1.4),
-        confidence: 0.9,
         container_present: t.container_present,
         container_transparent: t.container_present,
-        ..LevelEstimate::empty(seq, capture_ns)
+        ..LevelEstimate::seen(
+            seq,
+            capture_ns,
+            liquid,
+            t.truth_foam_top_level.clamp(liquid, 1.4),
+        )
     }
 }
 
