@@ -64,10 +64,6 @@ pub struct Failure {
     pub error: anyhow::Error,
 }
 
-/// How a child's death is told apart from a robot that stopped: rt-control
-/// exits with this status when the robot's clock stopped mid-pour.
-const RT_CONTROL_ROBOT_LOST: i32 = 3;
-
 /// How long the children get to connect to each other, wall time.
 const STARTUP: Duration = Duration::from_secs(30);
 /// After Ctrl-C, how long (wall) the can gets to come upright.
@@ -332,15 +328,17 @@ fn run_cell(
             }
         }
         if let Some((name, st)) = cell.exited() {
+            // rt-control says a stopped robot clock with its exit status.
             let robot_lost = name == "pour-sim"
-                || (name == "rt-control" && st.code() == Some(RT_CONTROL_ROBOT_LOST));
+                || (name == "rt-control"
+                    && st.code() == Some(i32::from(shared_types::exit::ROBOT_LOST)));
             let death = Death {
-                fault: if robot_lost {
-                    "robot_lost"
+                kind: if robot_lost {
+                    DeathKind::RobotLost
                 } else if name == "rt-control" {
-                    "rt_control_died"
+                    DeathKind::RtControl
                 } else {
-                    "perception_died"
+                    DeathKind::Perception
                 },
                 name,
                 how: describe(st),
@@ -475,7 +473,8 @@ fn run_cell(
         .final_reading
         .or(watch.scale)
         .ok_or_else(|| anyhow!("pour-sim never reported the scale"))?;
-    let can_upright = upright(&status) && died.as_ref().is_none_or(|d| d.fault != "robot_lost");
+    let can_upright =
+        upright(&status) && died.as_ref().is_none_or(|d| d.kind != DeathKind::RobotLost);
     let controller_outcome = match (status.stage(), status.outcome()) {
         (Some(Stage::Finished), Some(o)) => o.name().to_string(),
         (Some(stage), _) if aborting.is_some() => {
@@ -488,10 +487,10 @@ fn run_cell(
     // A process's death names the outcome; else the controller's.
     let outcome = died
         .as_ref()
-        .map_or(controller_outcome.clone(), |d| d.fault.to_string());
+        .map_or(controller_outcome.clone(), |d| d.kind.name().to_string());
     let fault = died.as_ref().map_or_else(
         || controller_fault.map_or("none", Fault::name).to_string(),
-        |d| d.fault.to_string(),
+        |d| d.kind.name().to_string(),
     );
     let volume_ml = volume_ml(&reading);
     let recovered = recovery.filter(|_| status.stage() == Some(Stage::Finished));
@@ -562,8 +561,29 @@ struct Death {
     name: &'static str,
     /// How it ended ("signal 9", "exit status 3").
     how: String,
-    /// The fault it stands for in `--json`.
-    fault: &'static str,
+    kind: DeathKind,
+}
+
+/// What a child's death means for the pour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DeathKind {
+    /// Perception: the pour is aborted upright.
+    Perception,
+    /// rt-control: a recovery controller takes over.
+    RtControl,
+    /// pour-sim, or rt-control's own word that the robot's clock stopped.
+    RobotLost,
+}
+
+impl DeathKind {
+    /// The outcome and fault it stands for in `--json`.
+    fn name(self) -> &'static str {
+        match self {
+            DeathKind::Perception => "perception_died",
+            DeathKind::RtControl => "rt_control_died",
+            DeathKind::RobotLost => "robot_lost",
+        }
+    }
 }
 
 /// rt-control died mid-pour; a recovery controller took over.
@@ -594,7 +614,7 @@ fn operator_line(
         "the can NOT upright"
     };
     match (died, fault) {
-        (Some(d), _) if d.fault == "robot_lost" => format!(
+        (Some(d), _) if d.kind == DeathKind::RobotLost => format!(
             "{} died ({}): the robot is lost; stopped rt-control and perception",
             if d.name == "pour-sim" {
                 "pour-sim (the robot)"
@@ -603,7 +623,7 @@ fn operator_line(
             },
             d.how
         ),
-        (Some(d), _) if d.fault == "rt_control_died" => format!(
+        (Some(d), _) if d.kind == DeathKind::RtControl => format!(
             "rt-control died ({}) mid-pour; a recovery controller took over{}, {can}",
             d.how,
             recovery_poured_ml.map_or(String::new(), |ml| format!(

@@ -33,7 +33,7 @@ fn main() -> ExitCode {
                 "perception: no camera frame for {} s: the camera (or the robot with it) is gone; stopping",
                 perception::node::CAMERA_LOST.as_secs()
             );
-            ExitCode::from(perception::node::EXIT_CAMERA_LOST)
+            ExitCode::from(shared_types::exit::CAMERA_LOST)
         }
         Err(e) => {
             eprintln!("perception: {e:#}");

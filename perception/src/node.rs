@@ -15,12 +15,10 @@ use std::time::{Duration, Instant};
 const WAIT: Duration = Duration::from_millis(100);
 /// No frame for this long after frames came, and the camera (pour-sim, or
 /// a camera driver) is taken as gone: perception stops by itself, exit
-/// status [`EXIT_CAMERA_LOST`]. Longer than a lockstep clock's wait for a
+/// status `shared_types::exit::CAMERA_LOST`. Longer than a lockstep clock's wait for a
 /// perception that does not answer (2 s), so that a camera that only
 /// stops is the controller's estimate deadline's to catch, not this.
 pub const CAMERA_LOST: Duration = Duration::from_secs(5);
-/// Exit status when the camera is gone.
-pub const EXIT_CAMERA_LOST: u8 = 3;
 
 /// How the perception loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

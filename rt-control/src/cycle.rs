@@ -35,8 +35,6 @@ const REALTIME_CLOCK_LOST: Duration = Duration::from_millis(200);
 const LOCKSTEP_CLOCK_LOST: Duration = Duration::from_secs(5);
 /// A takeover is over once the can is this close to upright, rad (1 deg).
 const TAKEOVER_UPRIGHT_RAD: f64 = 0.017_453_292_519_943_295;
-/// Exit status when the robot's clock stopped mid-request.
-pub const EXIT_ROBOT_LOST: i32 = 3;
 /// At most this many missed ticks are caught up (more than 20 in a row and
 /// the robot has stopped anyway).
 const MAX_CATCH_UP_TICKS: u64 = 20;

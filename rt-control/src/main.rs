@@ -85,7 +85,7 @@ fn main() -> ExitCode {
             eprintln!(
                 "rt-control: the robot's clock stopped mid-pour (no tick for {silent_ms} ms); nothing left to command, stopping"
             );
-            ExitCode::from(cycle::EXIT_ROBOT_LOST as u8)
+            ExitCode::from(shared_types::exit::ROBOT_LOST)
         }
         Err(e) => {
             eprintln!("rt-control: {e:#}");

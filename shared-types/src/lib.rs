@@ -39,6 +39,15 @@ pub use validate::{InvalidSample, SequenceCheck, Validate};
 /// changes so that a process built from older sources is refused, not misread.
 pub const LAYOUT_VERSION: u32 = 4;
 
+/// Exit statuses a cell process uses to say why it stopped by itself, so
+/// that whoever supervises it can tell a lost robot from a crash.
+pub mod exit {
+    /// rt-control: the robot's clock stopped mid-request.
+    pub const ROBOT_LOST: u8 = 3;
+    /// perception: no camera frame for its camera-lost time.
+    pub const CAMERA_LOST: u8 = 3;
+}
+
 /// Nanoseconds per millisecond, for the robot clock (`*_time_ns` fields).
 pub const NS_PER_MS: u64 = 1_000_000;
 

@@ -12,6 +12,10 @@ use shared_types::{ControllerStatus, Instance, Stage, Validate};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// The seed of every faulted pour, and of the pour after it.
+const EVALUATION_SEED: &str = "1000";
+const NEXT_POUR_SEED: &str = "1001";
+
 /// The true level (fraction of the height) at which faults are injected.
 pub const INJECT_AT_LEVEL: f64 = 0.25;
 
@@ -291,18 +295,26 @@ pub struct CaseResult {
     pub reported_after_ms: Option<f64>,
 }
 
-/// Runs `case` on instance `instance` (unique per run) with a coke 60 %
-/// pour, then a plain pour on the same instance.
+/// Runs `case` on instance `instance` (unique per run) with a coke pour on
+/// seed 1000, then a plain water 40 % on seed 1001 on the same instance.
 pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     let report = std::env::temp_dir().join(format!("pour-fault-{instance}.json"));
     let _ = std::fs::remove_file(&report);
     let mut pour = Command::new(bin("pour"));
-    pour.args(["sim", "--drink", "coke", "--json"])
-        .args(["--target", &case.target_pct.to_string()])
-        .args(case.args)
-        .args(["--instance", instance])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+    // Evaluation seeds: nothing was tuned on them.
+    pour.args([
+        "sim",
+        "--drink",
+        "coke",
+        "--seed",
+        EVALUATION_SEED,
+        "--json",
+    ])
+    .args(["--target", &case.target_pct.to_string()])
+    .args(case.args)
+    .args(["--instance", instance])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
     if case.realtime {
         pour.arg("--realtime");
     }
@@ -425,6 +437,7 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     };
     let next = Command::new(bin("pour"))
         .args(["sim", "--drink", "water", "--target", "40", "--json"])
+        .args(["--seed", NEXT_POUR_SEED])
         .args(["--instance", instance])
         .output()
         .map_err(|e| format!("running the next pour: {e}"))?;
