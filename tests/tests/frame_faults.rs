@@ -109,21 +109,26 @@ fn camera_fault_ends_the_pour(fault: FrameFault, fault_name: &str) {
         .filter(|l| l.starts_with("perception:") && l.contains(fault_name))
         .count();
     assert_eq!(onsets, 1, "one line per onset, not per frame:\n{err}");
-    let detected = detection_s(&s, &injection);
+    detected_within(&s, &injection, fault.name(), DETECTION_MAX_S);
+    next_pour_done(&name);
+}
+
+/// Prints the detection time (BENCHMARKS.md's figure) and asserts it is
+/// within `max_s` of the injection.
+fn detected_within(s: &serde_json::Value, injection: &Injection, label: &str, max_s: f64) {
+    let detected = detection_s(s, injection);
     println!(
-        "{}: injected at {:.3} s (frame {}), pour ended at {} s: {:.1} ms",
-        fault.name(),
+        "{label}: injected at {:.3} s (frame {}), pour ended at {} s: {:.1} ms",
         injection.capture_time_ns as f64 * 1e-9,
         injection.seq,
         s["end_decided_s"],
         detected * 1e3
     );
     assert!(
-        detected > 0.0 && detected <= DETECTION_MAX_S,
+        detected > 0.0 && detected <= max_s,
         "{:.1} ms from the injection to the decision: {s}",
         detected * 1e3
     );
-    next_pour_done(&name);
 }
 
 #[test]
@@ -159,19 +164,7 @@ fn camera_stopped_mid_pour_fails_safely() {
         .filter(|l| l.contains("perception did not answer frame"))
         .count();
     assert_eq!(unanswered, 1, "{err}");
-    let detected = detection_s(&s, &injection);
-    println!(
-        "stop: injected at {:.3} s (frame {}), pour ended at {} s: {:.1} ms",
-        injection.capture_time_ns as f64 * 1e-9,
-        injection.seq,
-        s["end_decided_s"],
-        detected * 1e3
-    );
-    assert!(
-        detected > 0.0 && detected <= STOP_DETECTION_MAX_S,
-        "{:.1} ms from the stop to the decision: {s}",
-        detected * 1e3
-    );
+    detected_within(&s, &injection, "stop", STOP_DETECTION_MAX_S);
     next_pour_done(&name);
 }
 
