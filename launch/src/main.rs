@@ -168,6 +168,12 @@ struct SimArgs {
     /// services); it gets `--instance NAME`.
     #[arg(long, value_name = "PATH")]
     perception: Option<std::path::PathBuf>,
+    /// rt-control's configuration (TOML, the keys of
+    /// `rt_control::ControllerConfig`; missing keys take their defaults),
+    /// e.g. `foam_hold_max_ms = 120000`. rt-control refuses a key out of
+    /// range at start, naming it.
+    #[arg(long, value_name = "PATH")]
+    controller_config: Option<std::path::PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -271,6 +277,7 @@ fn sim(args: SimArgs) -> ExitCode {
         require_rt: args.require_rt,
         hog: args.hog,
         perception_bin: args.perception,
+        controller_config: args.controller_config,
     };
     // One JSON object per run, whatever happened; the operator's line on
     // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.

@@ -54,6 +54,8 @@ pub struct SimPour {
     pub hog: bool,
     /// The perception executable (`None`: the one next to `pour`).
     pub perception_bin: Option<std::path::PathBuf>,
+    /// rt-control's configuration file (`None`: its defaults).
+    pub controller_config: Option<std::path::PathBuf>,
 }
 
 /// Why no pour could run: the outcome `--json` names, and the error.
@@ -95,6 +97,12 @@ pub fn check_request(p: &SimPour) -> Result<()> {
     for name in [&p.drink, &p.container] {
         FixedName::new(name).ok_or_else(|| anyhow!("name '{name}' is too long"))?;
     }
+    if let Some(path) = &p.controller_config {
+        // rt-control checks the keys and ranges; a missing file is the
+        // operator's typo, said before anything starts.
+        std::fs::metadata(path)
+            .map_err(|e| anyhow!("--controller-config {}: {e}", path.display()))?;
+    }
     Ok(())
 }
 
@@ -128,6 +136,24 @@ fn sim_args(p: &SimPour) -> Vec<String> {
         args.push("--require-rt".into());
     }
     args
+}
+
+/// Asks rt-control whether its configuration file is valid
+/// (`--check-config`): a bad key comes back as rt-control's one line.
+fn check_controller_config(control_bin: &Path, path: &Path) -> Result<()> {
+    let output = Command::new(control_bin)
+        .arg("--config")
+        .arg(path)
+        .arg("--check-config")
+        .output()
+        .with_context(|| format!("running {}", control_bin.display()))?;
+    if output.status.success() {
+        return Ok(());
+    }
+    let err = String::from_utf8_lossy(&output.stderr);
+    let line = err.lines().next().unwrap_or("").trim();
+    let line = line.strip_prefix("rt-control: ").unwrap_or(line);
+    bail!("--controller-config {line}")
 }
 
 /// Asks pour-sim whether it can simulate this request (`--check`): an
@@ -189,6 +215,9 @@ pub fn run(p: &SimPour) -> std::result::Result<Summary, Failure> {
     })()
     .map_err(start_failed)?;
     check_with_sim(&bins.0, p).map_err(invalid)?;
+    if let Some(path) = &p.controller_config {
+        check_controller_config(&bins.2, path).map_err(invalid)?;
+    }
     run_cell(p, started, &bins).map_err(start_failed)
 }
 
@@ -233,6 +262,9 @@ fn run_cell(
     let mut control_args = common.clone();
     if p.require_rt {
         control_args.push("--require-rt".into());
+    }
+    if let Some(path) = &p.controller_config {
+        control_args.extend(["--config".to_string(), path.display().to_string()]);
     }
     if let Some(settle_s) = p.settle_s {
         control_args.extend([
@@ -637,6 +669,10 @@ fn operator_line(
         (None, Some(f)) => format!(
             "the pour was stopped ({controller_outcome}): {}; {can}",
             f.describe()
+        ),
+        (None, None) if controller_outcome == "foam_timeout" => format!(
+            "the pour ended {controller_outcome}: the head did not come down within the \
+             controller's foam_hold_max_ms; {can}"
         ),
         (None, None) => format!("the pour ended {controller_outcome}, {can}"),
     }

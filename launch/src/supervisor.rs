@@ -110,8 +110,9 @@ impl Cell {
             .map(|p| p.child.id())
     }
 
-    /// SIGTERM to every child (pour-sim, the robot's clock, first and
-    /// alone, so that nobody waits on a peer that has already gone), then
+    /// SIGTERM to every child (continued first if stopped; pour-sim, the
+    /// robot's clock, first and alone, so that nobody waits on a peer that
+    /// has already gone), then
     /// SIGKILL to those still running after `grace`. Returns the children
     /// that had to be killed.
     pub fn stop(&mut self, grace: Duration) -> Vec<&'static str> {
@@ -126,9 +127,17 @@ impl Cell {
         for mut group in [clock, rest] {
             for p in &mut group {
                 if matches!(p.child.try_wait(), Ok(None)) {
+                    let pid = p.child.id() as libc::pid_t;
+                    // A stopped child (SIGSTOP) must run to handle SIGTERM:
+                    // continued first, and only then, because a SIGCONT
+                    // after the SIGTERM is the last signal iceoryx2's
+                    // handler records, and the termination request is lost.
                     // SAFETY: kill(2) on our own child's pid has no memory effects.
                     unsafe {
-                        libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM);
+                        if stopped(pid) {
+                            libc::kill(pid, libc::SIGCONT);
+                        }
+                        libc::kill(pid, libc::SIGTERM);
                     }
                 }
             }
@@ -166,4 +175,18 @@ pub fn describe(status: ExitStatus) -> String {
         (None, Some(signal)) => format!("signal {signal}"),
         _ => "unknown status".to_string(),
     }
+}
+
+/// Whether process `pid` is stopped by a signal (state `T` in
+/// `/proc/PID/stat`); false when that cannot be read.
+fn stopped(pid: libc::pid_t) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|stat| {
+            // The state follows the command name, which is in parentheses
+            // and may itself contain spaces or parentheses.
+            let after_name = &stat[stat.rfind(')')? + 1..];
+            after_name.split_whitespace().next().map(|state| state == "T")
+        })
+        .unwrap_or(false)
 }

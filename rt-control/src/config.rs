@@ -109,6 +109,12 @@ pub struct ControllerConfig {
     /// level (see `foam_liquid_fraction`), so a head only has to fit in the
     /// glass; waiting for a beer's head to sink under the target took minutes.
     pub foam_headroom: f64,
+    /// Longest one HoldForFoam may last, ms (300000: a lager's head at the
+    /// hold level comes down with a time constant of 40-300 s, so minutes
+    /// are normal; a head that has not come down in five is a foam (or a
+    /// reading of one) that will not, and the pour ends `FoamTimeout`
+    /// with the can upright, before the launcher's 480 s cap).
+    pub foam_hold_max_ms: u64,
     /// At the target with a head still seen (taller than `head_seen`), the
     /// can backs off to `pour_min_tilt_rad` (the outflow stops) and waits
     /// this long at most for the head to come down, then finishes or tops
@@ -199,6 +205,7 @@ impl Default for ControllerConfig {
             foam_resume_hysteresis: 0.01,
             foam_backoff_interval_ms: 500,
             foam_headroom: 1.0,
+            foam_hold_max_ms: 300_000,
             foam_settle_wait_ms: 8000,
             head_seen: 0.01,
             foam_liquid_fraction: 0.1,
@@ -379,6 +386,7 @@ impl ControllerConfig {
             10_000,
         )?;
         check("foam_headroom", self.foam_headroom, 0.0, 1.0)?;
+        check_ms("foam_hold_max_ms", self.foam_hold_max_ms, 1000, 400_000)?;
         check_ms("foam_settle_wait_ms", self.foam_settle_wait_ms, 0, 120_000)?;
         check("head_seen", self.head_seen, 0.0, 0.2)?;
         check("foam_liquid_fraction", self.foam_liquid_fraction, 0.0, 0.5)?;
@@ -554,6 +562,8 @@ mod tests {
             ("settle_max_ms = 700000", "settle_max_ms"),
             ("settle_head_max = 0.2", "settle_head_max"),
             ("settle_head_max = -0.01", "settle_head_max"),
+            ("foam_hold_max_ms = 500", "foam_hold_max_ms"),
+            ("foam_hold_max_ms = 500000", "foam_hold_max_ms"),
         ] {
             match ControllerConfig::from_toml_str(text) {
                 Err(LoadError::Invalid(ConfigError::OutOfRange { key, .. })) => {

@@ -26,7 +26,8 @@
 //!   tilt stops increasing (held where the shaper can stop); foam near the
 //!   capacity backs it off a few degrees (which stops the outflow); foam
 //!   below the hold level resumes `Pouring`; the settled level at the target
-//!   with its rise stopped ends the pour as reached.
+//!   with its rise stopped ends the pour as reached; a hold longer than
+//!   `foam_hold_max_ms` ends it with `FoamTimeout`.
 //! - `SettleWait`, the paper's wait-to-observe: the target reached while a
 //!   head is still seen, once per pour: the can backs off to
 //!   `pour_min_tilt_rad` (the outflow stops) and waits, at most
@@ -470,9 +471,10 @@ impl Controller {
             StageState::InitialPour => self.initial_pour(now),
             StageState::Pouring { law } => self.pouring(law, now, dt_s),
             StageState::HoldForFoam {
+                since_ns,
                 goal_rad,
                 last_backoff_ns,
-            } => self.hold_for_foam(goal_rad, last_backoff_ns, now, dt_s),
+            } => self.hold_for_foam(since_ns, goal_rad, last_backoff_ns, now, dt_s),
             StageState::SettleWait { since_ns, goal_rad } => {
                 self.settle_wait(since_ns, goal_rad, now, dt_s)
             }
@@ -532,7 +534,7 @@ fn outcome_of(fault: Fault) -> Outcome {
 fn liquid_went_in(outcome: Outcome) -> bool {
     matches!(
         outcome,
-        Outcome::Done | Outcome::ContainerFull | Outcome::CanEmpty
+        Outcome::Done | Outcome::ContainerFull | Outcome::CanEmpty | Outcome::FoamTimeout
     )
 }
 

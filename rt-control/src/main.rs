@@ -40,6 +40,10 @@ struct Args {
     /// under this request id; then wait for requests as usual.
     #[arg(long, value_name = "REQUEST_ID")]
     recover: Option<u64>,
+    /// Check the configuration (`--config`, `--settle-min-ms`) and exit:
+    /// 0 when it is valid, else 1 and one line naming the first bad key.
+    #[arg(long)]
+    check_config: bool,
 }
 
 fn main() -> ExitCode {
@@ -66,6 +70,9 @@ fn main() -> ExitCode {
     if let Err(e) = config.validate() {
         eprintln!("rt-control: {e}");
         return ExitCode::FAILURE;
+    }
+    if args.check_config {
+        return ExitCode::SUCCESS;
     }
     let realtime = RealtimeRequest {
         fifo_priority: (args.rt_priority != 0).then_some(args.rt_priority),

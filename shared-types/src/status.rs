@@ -113,6 +113,9 @@ pub enum Outcome {
     CameraFault = 12,
     /// The robot's clock stopped mid-request (the robot or its link lost).
     RobotLost = 13,
+    /// The head stayed above the hold level for `foam_hold_max_ms`: a
+    /// foam that does not come down is not waited on for ever.
+    FoamTimeout = 14,
 }
 
 impl Outcome {
@@ -133,6 +136,7 @@ impl Outcome {
             11 => Outcome::PerceptionFault,
             12 => Outcome::CameraFault,
             13 => Outcome::RobotLost,
+            14 => Outcome::FoamTimeout,
             _ => return None,
         })
     }
@@ -154,6 +158,7 @@ impl Outcome {
             Outcome::PerceptionFault => "perception_fault",
             Outcome::CameraFault => "camera_fault",
             Outcome::RobotLost => "robot_lost",
+            Outcome::FoamTimeout => "foam_timeout",
         }
     }
 }

@@ -36,10 +36,23 @@ pub enum Injection {
         signal: i32,
         then_cont_ms: Option<u64>,
     },
+    /// Perception stopped (SIGSTOP) mid-pour and a new perception started
+    /// on the instance at once, as a supervisor restarting a hung process
+    /// would: the new one knows nothing of the pour (its first frame is
+    /// its empty-glass reference), so the pour must not go on on its word.
+    Restart,
     /// The world does it (a scenario, a target, a hog): `at_ms`, the robot
     /// time it happens at, when scripted.
     Scene { at_ms: Option<u64> },
 }
+
+/// rt-control's configuration for the foam case: a hold of 5 s is a foam
+/// that never settles (the default, 300 s, is for a real lager), and the
+/// final settling gives up after 5 s.
+pub const FOAM_TIMEOUT_CONFIG: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/data/foam-timeout.toml");
+/// `foam_hold_max_ms` in [`FOAM_TIMEOUT_CONFIG`].
+pub const FOAM_HOLD_MAX_MS: f64 = 5000.0;
 
 /// One fault case.
 #[derive(Debug, Clone, Copy)]
@@ -195,6 +208,16 @@ pub fn cases() -> Vec<Case> {
             "perception_timeout",
         ),
         Case {
+            name: "perception stopped, a new one started",
+            injection: Injection::Restart,
+            realtime: false,
+            outcome: "perception_fault",
+            fault: "second_estimate_publisher",
+            line_names: "second publisher",
+            target_pct: 60.0,
+            args: &[],
+        },
+        Case {
             name: "second estimate publisher",
             injection: Injection::SecondPublisher,
             realtime: false,
@@ -253,6 +276,16 @@ pub fn cases() -> Vec<Case> {
             line_names: "container_full",
             target_pct: 100.0,
             args: &[],
+        },
+        Case {
+            name: "foam that never settles (5 s hold)",
+            injection: Injection::RogueAsPerception("foam-stuck"),
+            realtime: false,
+            outcome: "foam_timeout",
+            fault: "none",
+            line_names: "foam",
+            target_pct: 60.0,
+            args: &["--controller-config", FOAM_TIMEOUT_CONFIG],
         },
         Case {
             name: "CPU hog on both cores, real time",
@@ -335,7 +368,7 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     let pid = child.id();
     if matches!(
         case.injection,
-        Injection::SecondPublisher | Injection::Signal { .. }
+        Injection::SecondPublisher | Injection::Signal { .. } | Injection::Restart
     ) {
         // The launcher refuses to start beside another live node of its
         // instance: the injector's come up once the cell runs (pour-sim is
@@ -348,14 +381,15 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
             std::thread::sleep(Duration::from_millis(5));
         }
     }
-    let mut rogue = None;
+    // A process of the test's own beside the cell, stopped after the pour.
+    let mut intruder = None;
     let mut injected_ns = None;
     let mut signalled_at = None;
     match case.injection {
         Injection::RogueAsPerception(_) | Injection::FrameTamper(_) => {}
         Injection::Scene { at_ms } => injected_ns = at_ms.map(|ms| ms * 1_000_000),
         Injection::SecondPublisher => {
-            rogue = Some(
+            intruder = Some(
                 Command::new(bin("rogue-estimates"))
                     .args(["--instance", instance, "--second-publisher"])
                     .env("POUR_ROGUE_AFTER_LEVEL", INJECT_AT_LEVEL.to_string())
@@ -363,6 +397,33 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
                     .stdout(Stdio::null())
                     .spawn()
                     .map_err(|e| format!("starting the rogue: {e}"))?,
+            );
+        }
+        Injection::Restart => {
+            let at = match wait_mid_pour(instance, Duration::from_secs(60)) {
+                Ok(at) => at,
+                Err(e) => {
+                    let output = child.wait_with_output().map_err(|e| e.to_string())?;
+                    return Err(format!(
+                        "{e}; pour said: {}",
+                        String::from_utf8_lossy(&output.stderr).trim()
+                    ));
+                }
+            };
+            let stuck = child_named(pid, "perception")
+                .ok_or_else(|| format!("no perception under pour (pid {pid})"))?;
+            // SAFETY: kill(2) on a pid just read from /proc; no memory effects.
+            unsafe {
+                libc::kill(stuck as libc::pid_t, libc::SIGSTOP);
+            }
+            injected_ns = Some(at);
+            intruder = Some(
+                Command::new(bin("perception"))
+                    .args(["--instance", instance])
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .map_err(|e| format!("starting the new perception: {e}"))?,
             );
         }
         Injection::Signal {
@@ -401,7 +462,7 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
         .wait_with_output()
         .map_err(|e| format!("waiting for pour: {e}"))?;
     let reported_after_ms = signalled_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
-    if let Some(mut r) = rogue {
+    if let Some(mut r) = intruder {
         let _ = r.kill();
         let _ = r.wait();
     }

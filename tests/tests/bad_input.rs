@@ -42,6 +42,29 @@ fn unknown_drink_json_object_fails() {
     );
 }
 
+/// A controller configuration that is missing or has a key out of range
+/// is refused before anything starts, in one line that names the file or
+/// the key, and `--json` says `invalid_request`.
+#[test]
+fn bad_controller_config_fails() {
+    let dir = std::env::temp_dir().join(format!("pour-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "foam_hold_max_ms = 10\n").expect("write the config");
+    let missing = dir.join("missing.toml");
+    for (path, names) in [(&bad, "foam_hold_max_ms"), (&missing, "missing.toml")] {
+        let path = path.display().to_string();
+        let output = pour_sim(&instance("bad-config"), &["--controller-config", &path]);
+        assert_eq!(output.status.code(), Some(2), "{path}");
+        let s = summary(&output);
+        assert_eq!(s["outcome"], "invalid_request", "{s}");
+        let err = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(names), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn target_out_of_range_fails() {
     for target in ["150", "-5", "0"] {

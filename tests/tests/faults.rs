@@ -17,6 +17,8 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Three frame periods at 60 Hz, ms.
 const DATA_FAULT_DETECTION_MS: f64 = 50.0;
+/// rt-control's default `estimate_deadline_ms`.
+const RESTART_DETECTION_MS: f64 = 150.0;
 /// The level a pour may end above its target, % of the height.
 const MARGIN_PCT: f64 = 2.0;
 
@@ -78,7 +80,24 @@ fn run_case(case: faults::Case, name: &str) -> CaseResult {
             r.overpour_pct
         );
     }
-    if matches!(
+    if case.outcome == "foam_timeout" {
+        // Not a data fault: the hold's own deadline, from the first stuck
+        // head to the hold's end (reaching the hold takes a few frames).
+        let detection = r.detection_ms.unwrap_or(f64::INFINITY);
+        assert!(
+            (faults::FOAM_HOLD_MAX_MS..=faults::FOAM_HOLD_MAX_MS + 1000.0).contains(&detection),
+            "ended {detection} ms after the head stuck: {context}"
+        );
+    } else if case.injection == Injection::Restart {
+        // From the SIGSTOP: the old perception's silence, then the new
+        // one's start and first frame; refused before the stale-data
+        // deadline (rt-control's estimate_deadline_ms) would end the pour.
+        let detection = r.detection_ms.unwrap_or(f64::INFINITY);
+        assert!(
+            (0.0..=RESTART_DETECTION_MS).contains(&detection),
+            "detected after {detection} ms: {context}"
+        );
+    } else if matches!(
         case.injection,
         Injection::RogueAsPerception(_) | Injection::SecondPublisher
     ) {
@@ -157,6 +176,31 @@ fn fault_estimate_old_fails_safely() {
 #[test]
 fn fault_estimate_flood_fails_safely() {
     run("estimate flood (100x)");
+}
+
+/// A new perception joins mid-pour (the old one hung): its estimates come
+/// from another publisher and are refused; the pour ends, never goes on
+/// on the new one's reference, and the next pour runs on a fresh cell.
+#[test]
+fn fault_perception_restarted_mid_pour_fails_safely() {
+    let r = run("perception stopped, a new one started");
+    assert!(
+        r.summary["final_level_pct_scale"].as_f64() < Some(55.0),
+        "the pour went on: {}",
+        r.summary
+    );
+}
+
+/// A head that never comes down (the rogue reports one at 90 %): the hold
+/// ends at `foam_hold_max_ms` with the can upright, short of the target.
+#[test]
+fn fault_foam_never_settles_fails_safely() {
+    let r = run("foam that never settles (5 s hold)");
+    assert!(
+        r.summary["final_level_pct_scale"].as_f64() < Some(60.0),
+        "{}",
+        r.summary
+    );
 }
 
 #[test]

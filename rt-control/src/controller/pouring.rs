@@ -6,7 +6,7 @@ use super::end_checks::LevelView;
 use super::stage::StageState;
 use super::{Controller, STOPPED_RISE_RATE_PER_S, UPRIGHT_RAD};
 use crate::pour_law::PourLaw;
-use shared_types::NS_PER_MS;
+use shared_types::{Outcome, NS_PER_MS};
 
 /// A settled level this close under the target (fraction of container
 /// height) is the target reached: where a hold or the wait for a head ends.
@@ -22,7 +22,7 @@ impl Controller {
         if let Some(goal) = self.level_checks(&view, now) {
             return goal;
         }
-        if let Some(goal) = self.hold_when_foam_high(&view) {
+        if let Some(goal) = self.hold_when_foam_high(&view, now) {
             return goal;
         }
         self.config.initial_tilt_rad
@@ -41,7 +41,7 @@ impl Controller {
         if let Some(goal) = self.level_checks(view, now) {
             return goal;
         }
-        if let Some(goal) = self.hold_when_foam_high(view) {
+        if let Some(goal) = self.hold_when_foam_high(view, now) {
             return goal;
         }
         self.advance_law(law, view, dt_s)
@@ -49,12 +49,13 @@ impl Controller {
 
     /// The foam top at the hold level: HoldForFoam, the tilt held where the
     /// shaper can stop.
-    fn hold_when_foam_high(&mut self, view: &LevelView) -> Option<f64> {
+    fn hold_when_foam_high(&mut self, view: &LevelView, now: u64) -> Option<f64> {
         if !(view.fresh && view.foam >= self.foam_hold_level()) {
             return None;
         }
         let goal_rad = self.shaper.stopping_position_rad().min(self.goal_rad);
         self.state = StageState::HoldForFoam {
+            since_ns: now,
             goal_rad,
             last_backoff_ns: None,
         };
@@ -65,6 +66,7 @@ impl Controller {
     /// off; foam below the hold level resumes Pouring.
     pub(super) fn hold_for_foam(
         &mut self,
+        since_ns: u64,
         mut goal_rad: f64,
         mut last_backoff_ns: Option<u64>,
         now: u64,
@@ -85,6 +87,9 @@ impl Controller {
             && view.level.rate_per_s.abs() < STOPPED_RISE_RATE_PER_S
         {
             return self.end_pour(self.pour.reached_outcome());
+        }
+        if now.saturating_sub(since_ns) >= c.foam_hold_max_ms * NS_PER_MS {
+            return self.end_pour(Outcome::FoamTimeout);
         }
         let backoff_due = last_backoff_ns
             .is_none_or(|t| now.saturating_sub(t) >= c.foam_backoff_interval_ms * NS_PER_MS);
@@ -111,6 +116,7 @@ impl Controller {
             return self.advance_law(law, &view, dt_s);
         }
         self.state = StageState::HoldForFoam {
+            since_ns,
             goal_rad,
             last_backoff_ns,
         };

@@ -18,9 +18,10 @@ pub(super) enum StageState {
     Pouring {
         law: PourLaw,
     },
-    /// The tilt goal held, rad, and when foam near the capacity last backed
-    /// it off (`None`: not in this hold).
+    /// Holding since `since_ns`: the tilt goal held, rad, and when foam
+    /// near the capacity last backed it off (`None`: not in this hold).
     HoldForFoam {
+        since_ns: u64,
         goal_rad: f64,
         last_backoff_ns: Option<u64>,
     },

@@ -556,3 +556,44 @@ fn levels_are_latency_compensated_works() {
         }
     }
 }
+
+#[test]
+fn foam_that_never_settles_ends_foam_timeout_works() {
+    // A head that stays at the hold level: after `foam_hold_max_ms` of
+    // holding the pour ends FoamTimeout and the can returns upright;
+    // a millisecond earlier it is still holding.
+    let config = ControllerConfig {
+        foam_hold_max_ms: 2_000,
+        ..ControllerConfig::default()
+    };
+    let mut c = Controller::new(config).unwrap();
+    let name = FixedName::new("beer").unwrap();
+    let request = PourRequest::pour(1, 0.6, name, name);
+    tick(
+        &mut c,
+        30 * MS,
+        Some(foam_frame(30, 0.4, 0.95)),
+        Some(request),
+    );
+    tick(&mut c, 31 * MS, Some(foam_frame(31, 0.4, 0.95)), None);
+    assert_eq!(c.stage(), Stage::HoldForFoam);
+    let mut ended_ms = None;
+    for ms in 32..4_000u64 {
+        let out = tick(&mut c, ms * MS, Some(foam_frame(ms, 0.4, 0.95)), None);
+        if c.stage() != Stage::HoldForFoam {
+            assert_eq!(out.status.outcome(), Some(Outcome::FoamTimeout));
+            ended_ms = Some(ms);
+            break;
+        }
+    }
+    assert_eq!(ended_ms, Some(31 + 2_000));
+    for ms in 4_000..8_000u64 {
+        tick(&mut c, ms * MS, Some(foam_frame(ms, 0.4, 0.95)), None);
+    }
+    // Liquid went in: upright and settling or finished, never pouring.
+    assert!(
+        matches!(c.stage(), Stage::Settling | Stage::Finished),
+        "{:?}",
+        c.stage()
+    );
+}

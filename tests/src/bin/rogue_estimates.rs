@@ -14,7 +14,8 @@
 //!
 //! Set by the environment (so that `pour sim` needs to pass nothing):
 //! `POUR_ROGUE_FAULT` (nan, inf, negative, above-rim, layout, backwards,
-//! repeat, future, old, flood; second-publisher implied by the flag),
+//! repeat, future, old, flood, foam-stuck; second-publisher implied by the
+//! flag),
 //! `POUR_ROGUE_AFTER_LEVEL` (true level, fraction of the height, default
 //! 0.25) and `POUR_ROGUE_REPORT` (a file: one JSON line with the robot time
 //! of the first faulty estimate's frame, `injected_ns`).
@@ -38,6 +39,9 @@ enum Mode {
     Future,
     Old,
     Flood,
+    /// Valid estimates whose head stands at [`STUCK_FOAM_TOP`] for ever: a
+    /// foam that never settles, or a perception that reads one.
+    FoamStuck,
     SecondPublisher,
 }
 
@@ -54,10 +58,11 @@ impl Mode {
             "future" => Mode::Future,
             "old" => Mode::Old,
             "flood" => Mode::Flood,
+            "foam-stuck" => Mode::FoamStuck,
             "second-publisher" => Mode::SecondPublisher,
             other => bail!(
                 "POUR_ROGUE_FAULT={other}: one of nan, inf, negative, above-rim, layout, \
-                 backwards, repeat, future, old, flood, second-publisher"
+                 backwards, repeat, future, old, flood, foam-stuck, second-publisher"
             ),
         })
     }
@@ -65,6 +70,9 @@ impl Mode {
 
 /// Estimates per frame in a flood: 100 times the camera's rate.
 const FLOOD_PER_FRAME: u64 = 100;
+/// Where a stuck head's top stands, fraction of the height: near the
+/// capacity, above any hold level.
+const STUCK_FOAM_TOP: f32 = 0.9;
 /// How far a future or old timestamp is off, ns.
 const TIME_OFF_NS: u64 = 500 * NS_PER_MS;
 
@@ -253,6 +261,10 @@ fn faulty(mode: Mode, honest: LevelEstimate, last: Option<&LevelEstimate>) -> Ve
                 })
                 .collect()
         }
+        Mode::FoamStuck => one(LevelEstimate {
+            foam_top_level: honest.liquid_level.max(STUCK_FOAM_TOP),
+            ..honest
+        }),
         Mode::SecondPublisher => one(honest),
     }
 }
