@@ -3,5 +3,9 @@
 # end-to-end pours run the four real processes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The suite's pours keep their run folders here, not in the user's data
+# directory.
+export POUR_RUNS_DIR="$PWD/target/test-runs"
+rm -rf "$POUR_RUNS_DIR"
 cargo build --release --workspace --all-targets
 cargo test --release --workspace

@@ -83,6 +83,7 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     hog: false,
                     perception_bin: None,
                     controller_config: None,
+                    runs_dir: None,
                 };
                 let summary = sim_pour::run(&request).map_err(|f| f.error)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));

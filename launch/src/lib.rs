@@ -12,6 +12,8 @@
 pub mod bench;
 pub mod bench_ipc;
 pub mod bench_rt;
+pub mod plot;
 pub mod report;
+pub mod run_folder;
 pub mod sim_pour;
 pub mod supervisor;

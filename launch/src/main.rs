@@ -174,6 +174,14 @@ struct SimArgs {
     /// range at start, naming it.
     #[arg(long, value_name = "PATH")]
     controller_config: Option<std::path::PathBuf>,
+    /// Where the pour's run folder goes (summary.json, series.csv,
+    /// levels.png); default: $POUR_RUNS_DIR, else the user's data
+    /// directory (~/.local/share/pour/runs).
+    #[arg(long, value_name = "DIR")]
+    runs_dir: Option<std::path::PathBuf>,
+    /// Keep no run folder.
+    #[arg(long, conflicts_with = "runs_dir")]
+    no_run_folder: bool,
 }
 
 fn main() -> ExitCode {
@@ -260,6 +268,21 @@ fn sim(args: SimArgs) -> ExitCode {
             }
         };
     }
+    let runs_dir = if args.no_run_folder {
+        None
+    } else {
+        match args
+            .runs_dir
+            .clone()
+            .map_or_else(launch::run_folder::default_runs_dir, Ok)
+        {
+            Ok(dir) => Some(dir),
+            Err(e) => {
+                eprintln!("pour: {e}; this pour keeps no run folder");
+                None
+            }
+        }
+    };
     let request = SimPour {
         drink: args.drink,
         container: args.container,
@@ -278,6 +301,7 @@ fn sim(args: SimArgs) -> ExitCode {
         hog: args.hog,
         perception_bin: args.perception,
         controller_config: args.controller_config,
+        runs_dir,
     };
     // One JSON object per run, whatever happened; the operator's line on
     // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.

@@ -87,6 +87,13 @@ pub struct Summary {
     /// ... and what the scale gained meanwhile (the overpour the recovery
     /// path allowed), ml.
     pub recovery_poured_ml: Option<f64>,
+    /// The can model's outflow integrated over the commanded tilt
+    /// (rt-control's `model_poured_ml`), ml: a prediction of the volume
+    /// from the tilt history, beside the cylinder model's.
+    pub predicted_volume_ml_flow: f64,
+    /// The pour's run folder (summary, time series, plot); `None` when
+    /// none was written.
+    pub run_dir: Option<String>,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a

@@ -6,10 +6,12 @@
 //! for the report alone.
 
 use crate::report::Summary;
+use crate::run_folder::{self, Series};
 use crate::supervisor::{binary_dir, describe, sibling, Cell};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use indicatif::{ProgressBar, ProgressStyle};
 use shared_types::{
     ControllerStatus, Fault, FixedName, Instance, LevelEstimate, Outcome, PourRequest,
     ScaleReading, Schedule, Stage, Validate,
@@ -56,6 +58,8 @@ pub struct SimPour {
     pub perception_bin: Option<std::path::PathBuf>,
     /// rt-control's configuration file (`None`: its defaults).
     pub controller_config: Option<std::path::PathBuf>,
+    /// Where the pour's run folder goes (`None`: none is written).
+    pub runs_dir: Option<std::path::PathBuf>,
 }
 
 /// Why no pour could run: the outcome `--json` names, and the error.
@@ -328,6 +332,8 @@ fn run_cell(
     let mut last_progress = Instant::now();
     let mut next_progress_s = 0.0;
     let interactive = std::io::stderr().is_terminal();
+    let bar = (p.progress && interactive).then(|| progress_bar(p.target_pct));
+    let mut series = Series::default();
     loop {
         let interrupted = node.wait(Duration::from_millis(2)).is_err();
         if interrupted && aborting.is_none() {
@@ -342,6 +348,7 @@ fn run_cell(
         }
         while let Some(s) = status.receive()? {
             if s.validate().is_ok() {
+                series.status(&s);
                 watch.clock_ns = watch.clock_ns.max(s.time_ns);
                 watch.last_status_any = Some(*s);
                 if s.request_id == request_id {
@@ -351,6 +358,7 @@ fn run_cell(
         }
         while let Some(r) = scale.receive()? {
             if r.validate().is_ok() {
+                series.scale(&r);
                 watch.scale_seen(*r);
             }
         }
@@ -412,7 +420,10 @@ fn run_cell(
         if p.progress && progress_due {
             last_progress = Instant::now();
             next_progress_s = watch.sim_time_s() + 1.0;
-            watch.print_progress(interactive);
+            match &bar {
+                Some(bar) => watch.show_progress(bar),
+                None => watch.print_progress(),
+            }
         }
         let sim_s = watch.sim_time_s();
         if let Some(a) = aborting {
@@ -479,8 +490,8 @@ fn run_cell(
             aborting = Some(Instant::now());
         }
     }
-    if p.progress && interactive {
-        eprintln!();
+    if let Some(bar) = &bar {
+        bar.finish();
     }
     phase("pour over, stopping the cell");
     let killed = cell.stop(Duration::from_secs(3));
@@ -539,7 +550,7 @@ fn run_cell(
     };
     // No valid estimate ever: the controller reports its age as f32::MAX.
     let vision_seen = status.estimate_age_ms < f32::MAX;
-    Ok(Summary {
+    let mut summary = Summary {
         drink: p.drink.clone(),
         container: p.container.clone(),
         target_pct: p.target_pct,
@@ -584,7 +595,33 @@ fn run_cell(
         recovery_poured_ml: recovered
             .and_then(|r| r.volume_ml)
             .map(|v| round(volume_ml - v, 1)),
-    })
+        predicted_volume_ml_flow: round(f64::from(status.model_poured_ml), 1),
+        run_dir: None,
+    };
+    if let Some(root) = &p.runs_dir {
+        // The pour is over and the can upright: a folder that cannot be
+        // written costs the record, not the result.
+        let written = run_folder::create(root, &summary).and_then(|dir| {
+            summary.run_dir = Some(dir.display().to_string());
+            run_folder::write(&dir, &summary, &series).map(|()| dir)
+        });
+        if let Err(e) = written {
+            summary.run_dir = None;
+            eprintln!("pour: the run folder was not written: {e}");
+        }
+    }
+    Ok(summary)
+}
+
+/// The live bar on a terminal: the scale's level toward the target.
+fn progress_bar(target_pct: f64) -> ProgressBar {
+    let bar = ProgressBar::new(target_pct.round().max(1.0) as u64);
+    // A template that does not parse is this file's bug: the default one
+    // then, never a panic.
+    if let Ok(style) = ProgressStyle::with_template("{bar:30.cyan/blue} {pos:>3}/{len} %  {msg}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
 }
 
 /// A child that exited before the pour was over.
@@ -863,7 +900,24 @@ impl Watch {
         self.clock_ns as f64 * 1e-9
     }
 
-    fn print_progress(&self, interactive: bool) {
+    /// The progress line for a terminal's bar.
+    fn show_progress(&self, bar: &ProgressBar) {
+        let Some(s) = self.status else { return };
+        let stage = s.stage().map_or("?", Stage::name);
+        let scale_pct = self.scale.map_or(0.0, |r| r.truth_scale_level * 100.0);
+        bar.set_position(scale_pct.max(0.0).round() as u64);
+        bar.set_message(format!(
+            "t {:6.2} s  {:<13} tilt {:5.1} deg  level {:5.1} %  foam top {:5.1} %",
+            self.sim_time_s(),
+            stage,
+            f64::from(s.tilt_rad).to_degrees(),
+            f64::from(s.liquid_level) * 100.0,
+            f64::from(s.foam_top_level) * 100.0,
+        ));
+    }
+
+    /// One plain progress line (output that is not a terminal).
+    fn print_progress(&self) {
         let Some(s) = self.status else { return };
         let stage = s.stage().map_or("?", Stage::name);
         let scale = self.scale.map_or(0.0, |r| r.truth_scale_level * 100.0);
@@ -878,11 +932,7 @@ impl Watch {
             self.scale.map_or(0.0, |r| r.truth_spill_ml),
         );
         let mut err = std::io::stderr().lock();
-        if interactive {
-            let _ = write!(err, "\r{line}");
-        } else {
-            let _ = writeln!(err, "{line}");
-        }
+        let _ = writeln!(err, "{line}");
         let _ = err.flush();
     }
 }

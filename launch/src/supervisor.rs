@@ -186,7 +186,10 @@ fn stopped(pid: libc::pid_t) -> bool {
             // The state follows the command name, which is in parentheses
             // and may itself contain spaces or parentheses.
             let after_name = &stat[stat.rfind(')')? + 1..];
-            after_name.split_whitespace().next().map(|state| state == "T")
+            after_name
+                .split_whitespace()
+                .next()
+                .map(|state| state == "T")
         })
         .unwrap_or(false)
 }

@@ -187,9 +187,11 @@ impl Default for Outputs {
                 flags: 0,
                 max_tilt_rad: 0.0,
                 fault: Fault::None as u32,
-                reserved: 0,
+                liquid_level_now: 0.0,
                 fault_time_ns: 0,
                 timing: CycleTiming::default(),
+                model_poured_ml: 0.0,
+                reserved: 0,
             },
             status_due: false,
         }

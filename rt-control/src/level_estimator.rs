@@ -206,6 +206,11 @@ impl ExpectedFlow {
     pub fn content_ml(&self) -> f64 {
         self.content_ml
     }
+
+    /// What the model thinks has left the can since it was full, ml.
+    pub fn poured_ml(&self) -> f64 {
+        self.can.fill_ml - self.content_ml
+    }
 }
 
 /// One tick of input history.
@@ -749,6 +754,11 @@ impl LevelEstimator {
             liquid_at_capture: self.liquid.x[0],
             samples: self.samples,
         })
+    }
+
+    /// What the can model says has left the can this pour, ml.
+    pub fn model_poured_ml(&self) -> f64 {
+        self.flow.poured_ml()
     }
 
     /// The can model's flow at the present tick, ml/s.

@@ -73,7 +73,7 @@ mod layout_tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (112, 8)
+            (120, 8)
         );
         assert_eq!((size_of::<ArmState>(), align_of::<ArmState>()), (200, 8));
         assert_eq!((size_of::<ArmCommand>(), align_of::<ArmCommand>()), (72, 8));

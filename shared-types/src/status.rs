@@ -198,11 +198,19 @@ pub struct ControllerStatus {
     pub max_tilt_rad: f32,
     /// The first [`Fault`](crate::Fault) of this request as `u32` (0: none).
     pub fault: u32,
-    pub reserved: u32,
+    /// The controller's level at this tick (its estimator's prediction
+    /// between frames, the source it pours by), fraction of the height;
+    /// the last valid estimate's before the first frame of a pour.
+    pub liquid_level_now: f32,
     /// Robot clock when that fault was first seen, ns (0: none).
     pub fault_time_ns: u64,
     /// How the control process's cycle has kept time since it started.
     pub timing: CycleTiming,
+    /// What left the can this pour by the controller's can model, its
+    /// expected outflow integrated over the commanded tilt, ml: a
+    /// prediction of the poured volume from what the robot knows.
+    pub model_poured_ml: f32,
+    pub reserved: u32,
 }
 
 /// The control cycle's timing since the process started, kept without

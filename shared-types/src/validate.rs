@@ -124,6 +124,13 @@ impl Validate for ControllerStatus {
         finite_in("liquid_level", self.liquid_level, LEVEL_MIN, LEVEL_MAX)?;
         finite_in("foam_top_level", self.foam_top_level, LEVEL_MIN, LEVEL_MAX)?;
         finite_in("poured_volume_ml", self.poured_volume_ml, -1.0, 10_000.0)?;
+        finite_in("model_poured_ml", self.model_poured_ml, -1.0, 10_000.0)?;
+        finite_in(
+            "liquid_level_now",
+            self.liquid_level_now,
+            LEVEL_MIN,
+            LEVEL_MAX,
+        )?;
         finite_in("estimate_age_ms", self.estimate_age_ms, 0.0, f32::MAX)?;
         finite_in("pour_time_ms", self.pour_time_ms, 0.0, f32::MAX)?;
         finite_in("max_tilt_rad", self.max_tilt_rad, -4.0, 4.0)?;
@@ -370,9 +377,11 @@ mod tests {
             flags: 0,
             max_tilt_rad: 0.0,
             fault: 0,
-            reserved: 0,
+            liquid_level_now: 0.0,
             fault_time_ns: 0,
             timing: crate::CycleTiming::default(),
+            model_poured_ml: 0.0,
+            reserved: 0,
         };
         assert_eq!(s.validate(), Err(InvalidSample::Undefined("stage")));
         assert_eq!(ControllerStatus { stage: 3, ..s }.validate(), Ok(()));

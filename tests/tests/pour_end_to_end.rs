@@ -101,9 +101,11 @@ fn pour_same_seed_same_summary_works() {
         ));
         let map = s.as_object_mut().expect("object");
         // Figures of the host's clock (how fast this machine ran the
-        // cycle), not of the simulated world: they differ run to run.
+        // cycle), not of the simulated world, and the run folder (named
+        // by the wall clock): they differ run to run.
         map.retain(|field, _| {
             field != "wall_time_s"
+                && field != "run_dir"
                 && !field.starts_with("cycle_compute_")
                 && !field.starts_with("tick_period_")
         });

@@ -2,6 +2,7 @@
 
 use super::stage::StageState;
 use super::{Controller, Inputs, Outputs};
+use shared_types::level::{LEVEL_MAX, LEVEL_MIN};
 use shared_types::{ControllerStatus, CycleTiming, LAYOUT_VERSION, NS_PER_MS};
 
 impl Controller {
@@ -44,11 +45,18 @@ impl Controller {
             flags,
             max_tilt_rad: self.pour.max_tilt_rad as f32,
             fault: self.pour.fault as u32,
-            reserved: 0,
+            liquid_level_now: self
+                .frames
+                .level(inputs.time_ns)
+                .map(|l| l.liquid_level as f32)
+                .filter(|l| l.is_finite())
+                .map_or(liquid, |l| l.clamp(LEVEL_MIN, LEVEL_MAX)),
             fault_time_ns: self.pour.fault_time_ns,
             // The cycle's timing is the process loop's to fill: the
             // controller has no clock of its own.
             timing: CycleTiming::default(),
+            model_poured_ml: self.frames.estimator().model_poured_ml() as f32,
+            reserved: 0,
         };
     }
 }
