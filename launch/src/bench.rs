@@ -57,6 +57,38 @@ pub fn percentile(values: &mut [f64], q: f64) -> f64 {
     values[k]
 }
 
+/// One lockstep pour of a population: no progress, no run folder, on an
+/// instance of this process's own.
+pub fn request(
+    drink: &str,
+    container: &str,
+    target_pct: f64,
+    seed: u64,
+    camera: &str,
+    perturb: u64,
+) -> SimPour {
+    SimPour {
+        drink: drink.to_string(),
+        container: container.to_string(),
+        target_pct,
+        seed,
+        realtime: false,
+        instance: format!("bench-{}", std::process::id()),
+        progress: false,
+        max_sim_s: sim_pour::MAX_SIM_S,
+        settle_s: None,
+        camera: camera.to_string(),
+        perturb,
+        scenario: "plain".into(),
+        wait_for_glass_s: 10.0,
+        require_rt: false,
+        hog: false,
+        perception_bin: None,
+        controller_config: None,
+        runs_dir: None,
+    }
+}
+
 /// Runs the population; `each` sees every summary as it comes.
 pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, Vec<f64>)> {
     let mut rows = Vec::new();
@@ -65,26 +97,14 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
         for &target in &p.targets_pct {
             let mut summaries = Vec::new();
             for &seed in &p.seeds {
-                let request = SimPour {
-                    drink: drink.clone(),
-                    container: p.container.clone(),
-                    target_pct: target,
+                let request = request(
+                    drink,
+                    &p.container,
+                    target,
                     seed,
-                    realtime: false,
-                    instance: format!("bench-{}", std::process::id()),
-                    progress: false,
-                    max_sim_s: sim_pour::MAX_SIM_S,
-                    settle_s: None,
-                    camera: p.camera.clone().unwrap_or_else(|| "1".into()),
-                    perturb: if p.perturb { seed } else { 0 },
-                    scenario: "plain".into(),
-                    wait_for_glass_s: 10.0,
-                    require_rt: false,
-                    hog: false,
-                    perception_bin: None,
-                    controller_config: None,
-                    runs_dir: None,
-                };
+                    p.camera.as_deref().unwrap_or("1"),
+                    if p.perturb { seed } else { 0 },
+                );
                 let summary = sim_pour::run(&request).map_err(|f| f.error)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
                 each(&summary);

@@ -1,0 +1,254 @@
+//! `pour experiments`: the paper's Tables I-IV re-run in pour-sim, the same
+//! targets, drinks, containers and camera placements, N trials a row on
+//! evaluation seeds (1000 and up: nothing was tuned on them; each trial
+//! draws its world with its seed as perturbation seed), written in the
+//! paper's columns beside the paper's own numbers
+//! (`../shared/paper-notes.md`), plus what the paper does not report:
+//! spill, dribble, overflow and the worst trial.
+
+use crate::bench;
+use crate::report::Summary;
+use crate::sim_pour;
+use anyhow::Result;
+use serde::Serialize;
+
+/// The first evaluation seed; trial k runs on `FIRST_SEED + k`.
+pub const FIRST_SEED: u64 = 1000;
+
+/// One row of the paper's tables: what it asked and what it got (Final and
+/// sigma in % of the container's height; P.V. predicted volume, F.V. the
+/// weighed volume, ml; sigma of F.V., ml; time, s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PaperRow {
+    pub table: &'static str,
+    pub drink: &'static str,
+    pub container: &'static str,
+    pub camera: &'static str,
+    pub target_pct: f64,
+    pub final_pct: f64,
+    pub sigma_pct: f64,
+    pub predicted_ml: f64,
+    pub weighed_ml: f64,
+    pub sigma_ml: f64,
+    pub time_s: f64,
+}
+
+/// The paper's rows, from `../shared/paper-notes.md` ("Results").
+pub fn paper_rows() -> Vec<PaperRow> {
+    let row = |table, drink, container, camera, target_pct, n: [f64; 6]| PaperRow {
+        table,
+        drink,
+        container,
+        camera,
+        target_pct,
+        final_pct: n[0],
+        sigma_pct: n[1],
+        predicted_ml: n[2],
+        weighed_ml: n[3],
+        sigma_ml: n[4],
+        time_s: n[5],
+    };
+    let t1 = |target, n| row("I: Coke, cup, camera 1", "coke", "cup", "1", target, n);
+    let t2 = "II: other drinks, cup, camera 1";
+    let t3 = "III: other containers, Coke, camera 1";
+    let t4 = "IV: camera placements 2 and 3, Coke, cup";
+    vec![
+        t1(30.0, [30.82, 1.38, 90.4, 84.0, 7.27, 54.17]),
+        t1(40.0, [40.30, 0.74, 128.0, 124.0, 8.64, 37.04]),
+        t1(50.0, [50.68, 0.58, 168.9, 172.8, 9.43, 35.02]),
+        t1(60.0, [59.48, 1.09, 203.7, 196.8, 4.35, 26.44]),
+        t1(70.0, [70.82, 0.78, 244.9, 240.0, 6.29, 26.19]),
+        t1(80.0, [80.78, 0.64, 285.4, 283.8, 4.66, 26.96]),
+        t1(90.0, [89.62, 0.53, 316.4, 318.4, 1.36, 36.0]),
+        row(t2, "mtn-dew", "cup", "1", 40.0, [40.6, 0.22, 128.7, 134.9, 4.03, 33.79]),
+        row(t2, "mtn-dew", "cup", "1", 60.0, [60.8, 0.22, 211.0, 211.8, 0.00, 24.98]),
+        row(t2, "mtn-dew", "cup", "1", 80.0, [79.9, 0.48, 287.0, 285.8, 1.41, 22.14]),
+        row(t2, "sprite", "cup", "1", 40.0, [40.4, 0.24, 135.0, 134.6, 0.82, 37.5]),
+        row(t2, "sprite", "cup", "1", 60.0, [60.7, 0.40, 213.7, 211.9, 0.47, 32.7]),
+        row(t2, "sprite", "cup", "1", 80.0, [80.3, 0.17, 294.7, 286.4, 3.77, 41.0]),
+        row(t2, "water", "cup", "1", 40.0, [39.9, 0.14, 131.0, 131.1, 4.97, 31.23]),
+        row(t2, "water", "cup", "1", 60.0, [60.3, 0.16, 217.0, 214.1, 3.74, 23.27]),
+        row(t2, "water", "cup", "1", 80.0, [80.2, 0.17, 295.3, 292.4, 0.47, 17.46]),
+        row(t3, "coke", "measuring-cup", "1", 40.0, [41.5, 0.61, 129.0, 128.7, 2.16, 38.67]),
+        row(t3, "coke", "measuring-cup", "1", 60.0, [60.2, 0.37, 193.7, 193.1, 4.71, 33.05]),
+        row(t3, "coke", "measuring-cup", "1", 80.0, [80.7, 0.22, 273.7, 260.7, 1.89, 32.17]),
+        row(t3, "coke", "bowl", "1", 30.0, [29.7, 0.29, 134.3, 137.9, 8.18, 52.3]),
+        row(t3, "coke", "bowl", "1", 35.0, [35.2, 0.29, 210.7, 210.4, 13.47, 76.2]),
+        row(t3, "coke", "bowl", "1", 40.0, [39.9, 0.047, 274.3, 267.8, 2.05, 99.1]),
+        row(t4, "coke", "cup", "2", 40.0, [40.5, 0.50, 129.3, 126.9, 3.09, 34.6]),
+        row(t4, "coke", "cup", "2", 60.0, [60.6, 0.59, 212.3, 207.5, 2.49, 35.2]),
+        row(t4, "coke", "cup", "2", 80.0, [80.9, 0.29, 285.7, 278.1, 3.40, 34.6]),
+        row(t4, "coke", "cup", "3", 40.0, [40.4, 0.66, 127.3, 128.1, 1.25, 50.4]),
+        row(t4, "coke", "cup", "3", 60.0, [60.2, 0.21, 210.3, 206.0, 2.49, 30.3]),
+        row(t4, "coke", "cup", "3", 80.0, [80.5, 0.59, 295.7, 278.3, 8.06, 30.6]),
+    ]
+}
+
+/// One row re-run: the same columns from N trials, and what the paper
+/// lacks.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub paper: PaperRow,
+    pub trials: usize,
+    pub done: usize,
+    /// Final level by the scale, mean and sigma, % of the height.
+    pub final_pct: f64,
+    pub sigma_pct: f64,
+    /// The predicted volume (the report's best predictor), mean, ml.
+    pub predicted_ml: f64,
+    /// The scale's volume, mean and sigma, ml.
+    pub weighed_ml: f64,
+    pub sigma_ml: f64,
+    /// Pour time (first tilt to upright), mean, s.
+    pub time_s: f64,
+    /// Largest spill and dribble of a trial, ml.
+    pub max_spill_ml: f64,
+    pub max_dribble_ml: f64,
+    /// Trials that spilled over or beside the container.
+    pub overflowed: usize,
+    /// The trial furthest from the target: |final - target|, % of height.
+    pub worst_abs_error_pct: f64,
+    pub seeds: Vec<u64>,
+}
+
+/// The predicted volume a row reports: by vision and the container's
+/// volume curve where the report has it, else the can model's outflow.
+fn predicted_ml(s: &Summary) -> f64 {
+    s.predicted_volume_ml_vision
+        .unwrap_or(s.predicted_volume_ml_flow)
+}
+
+fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// Runs `trials` pours for each of `rows`; `each` sees every summary.
+pub fn run(
+    rows: &[PaperRow],
+    trials: usize,
+    mut each: impl FnMut(&PaperRow, &Summary),
+) -> Result<Vec<Row>> {
+    let mut out = Vec::new();
+    for paper in rows {
+        let seeds: Vec<u64> = (0..trials as u64).map(|k| FIRST_SEED + k).collect();
+        let mut runs = Vec::new();
+        for &seed in &seeds {
+            let request = bench::request(
+                paper.drink,
+                paper.container,
+                paper.target_pct,
+                seed,
+                paper.camera,
+                seed,
+            );
+            let summary = sim_pour::run(&request).map_err(|f| f.error)?;
+            each(paper, &summary);
+            runs.push(summary);
+        }
+        let finals: Vec<f64> = runs.iter().map(|s| s.final_level_pct_scale).collect();
+        let volumes: Vec<f64> = runs.iter().map(|s| s.volume_ml_scale).collect();
+        let predicted: Vec<f64> = runs.iter().map(predicted_ml).collect();
+        let times: Vec<f64> = runs.iter().map(|s| s.pour_time_s).collect();
+        let (final_pct, sigma_pct) = mean_sd(&finals);
+        let (weighed_ml, sigma_ml) = mean_sd(&volumes);
+        out.push(Row {
+            paper: *paper,
+            trials: runs.len(),
+            done: runs.iter().filter(|s| sim_pour::succeeded(s)).count(),
+            final_pct,
+            sigma_pct,
+            predicted_ml: mean_sd(&predicted).0,
+            weighed_ml,
+            sigma_ml,
+            time_s: mean_sd(&times).0,
+            max_spill_ml: runs.iter().map(|s| s.spill_ml).fold(0.0, f64::max),
+            max_dribble_ml: runs.iter().map(|s| s.dribble_ml).fold(0.0, f64::max),
+            overflowed: runs.iter().filter(|s| s.spill_ml > 0.0).count(),
+            worst_abs_error_pct: finals
+                .iter()
+                .map(|f| (f - paper.target_pct).abs())
+                .fold(0.0, f64::max),
+            seeds,
+        });
+    }
+    Ok(out)
+}
+
+/// The tables, in the paper's columns, ours then the paper's, then the
+/// extra columns.
+pub fn markdown(rows: &[Row]) -> String {
+    let mut out = String::new();
+    let mut table = "";
+    for r in rows {
+        if r.paper.table != table {
+            table = r.paper.table;
+            out.push_str(&format!(
+                "\n### Table {table}\n\n\
+                 | drink | container | camera | target | final | sigma | P.V. ml | F.V. ml | sigma ml | time s \
+                 | paper final | paper sigma | paper P.V. | paper F.V. | paper sigma ml | paper time s \
+                 | done | spill ml (max) | dribble ml (max) | overflow | worst error % |\n\
+                 |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+            ));
+        }
+        let p = &r.paper;
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.1} \
+             | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.1} \
+             | {}/{} | {:.1} | {:.2} | {} | {:.2} |\n",
+            p.drink,
+            p.container,
+            p.camera,
+            p.target_pct,
+            r.final_pct,
+            r.sigma_pct,
+            r.predicted_ml,
+            r.weighed_ml,
+            r.sigma_ml,
+            r.time_s,
+            p.final_pct,
+            p.sigma_pct,
+            p.predicted_ml,
+            p.weighed_ml,
+            p.sigma_ml,
+            p.time_s,
+            r.done,
+            r.trials,
+            r.max_spill_ml,
+            r.max_dribble_ml,
+            r.overflowed,
+            r.worst_abs_error_pct,
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_rows_cover_the_four_tables_works() {
+        let rows = paper_rows();
+        assert_eq!(rows.len(), 28);
+        for table in ["I:", "II:", "III:", "IV:"] {
+            assert!(rows.iter().any(|r| r.table.starts_with(table)), "{table}");
+        }
+        // Spot checks against paper-notes.md.
+        let coke_60 = rows
+            .iter()
+            .find(|r| r.drink == "coke" && r.container == "cup" && r.camera == "1" && r.target_pct == 60.0)
+            .unwrap();
+        assert_eq!((coke_60.final_pct, coke_60.weighed_ml, coke_60.time_s), (59.48, 196.8, 26.44));
+        let bowl_40 = rows.iter().find(|r| r.container == "bowl" && r.target_pct == 40.0).unwrap();
+        assert_eq!(bowl_40.sigma_pct, 0.047);
+    }
+
+    #[test]
+    fn mean_sd_works() {
+        assert_eq!(mean_sd(&[1.0, 3.0]), (2.0, 1.0));
+        assert_eq!(mean_sd(&[]), (0.0, 0.0));
+    }
+}
