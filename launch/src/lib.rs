@@ -1,4 +1,5 @@
-//! `launch`: the `pour` command. Parses the operator's request, starts and
+//! `launch`: the `pour` command. Parses the operator's request (flags, or
+//! words: `words`, optionally read by an LLM: `llm`), starts and
 //! supervises the processes of a pour cell (pour-sim, perception,
 //! rt-control), sends the request, shows progress, and reports the result.
 //!
@@ -12,6 +13,9 @@
 pub mod bench;
 pub mod bench_ipc;
 pub mod bench_rt;
+pub mod llm;
 pub mod report;
 pub mod sim_pour;
 pub mod supervisor;
+pub mod words;
+pub mod words_pour;

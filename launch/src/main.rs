@@ -1,15 +1,64 @@
 //! `pour`: the only command a user runs. See `pour --help`.
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use launch::sim_pour::{self, SimPour};
+use launch::words::{Catalogue, Defaults};
+use launch::words_pour::{self, Interpreter, Turn};
 use std::process::ExitCode;
+
+/// Examples at the end of `pour --help`.
+const EXAMPLES: &str = "\
+Requests in words (poured in pour-sim, with the same flags and --json as `pour sim`):
+  pour \"half a glass of coke\"
+  pour \"fill it to 70 percent\" --drink water
+  pour \"200 ml of sprite\" --json
+  pour \"a little water in the bowl\"
+  pour \"top it up\" --drink beer
+  pour                      (a conversation: asks what is unclear, relays the
+                             pre-pour checks, \"again\" after fixing them, \"quit\")
+Volumes (ml, l, fl oz, cups) become levels through the container's volume curve;
+levels are % of the container's height. Ambiguous words get one question, too
+much gets the most the container takes, nonsense a refusal.
+With POUR_LLM_BASE_URL and POUR_LLM_MODEL set (POUR_LLM_API_KEY if the server
+needs one), --interpreter llm asks that OpenAI-compatible server instead.";
 
 /// Vision-guided precision pouring for a Franka Emika Panda.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, after_help = EXAMPLES, args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// What to pour, in words ("half a glass of coke"); none: a
+    /// conversation on the terminal (or one request a line from a pipe).
+    #[arg(value_name = "REQUEST", allow_hyphen_values = true)]
+    request: Option<String>,
+    #[command(flatten)]
+    words: WordsArgs,
+}
+
+/// Who reads the words.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum InterpreterKind {
+    /// The embedded parser: deterministic, no network.
+    Words,
+    /// An OpenAI-compatible chat-completions server (POUR_LLM_BASE_URL,
+    /// POUR_LLM_MODEL, POUR_LLM_API_KEY, POUR_LLM_TIMEOUT_S).
+    Llm,
+}
+
+#[derive(Debug, clap::Args)]
+struct WordsArgs {
+    /// The drink when the words name none (default: ask).
+    #[arg(long)]
+    drink: Option<String>,
+    /// The container under the can when the words name none.
+    #[arg(long, default_value = "cup")]
+    container: String,
+    /// Who reads the words.
+    #[arg(long, value_enum, default_value_t = InterpreterKind::Words)]
+    interpreter: InterpreterKind,
+    #[command(flatten)]
+    cell: CellArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -114,6 +163,17 @@ struct SimArgs {
     /// Target level, % of the container's height (0-100).
     #[arg(long, default_value_t = 60.0)]
     target: f64,
+    /// Show what the simulator's data files offer (drinks, containers,
+    /// cameras, scenarios) and exit.
+    #[arg(long)]
+    list: bool,
+    #[command(flatten)]
+    cell: CellArgs,
+}
+
+/// How the cell runs a pour: the same for `pour sim` and words.
+#[derive(Debug, clap::Args)]
+struct CellArgs {
     /// Seed of the simulation; the same seed gives the same result.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -159,10 +219,6 @@ struct SimArgs {
     /// stress test of the real-time set-up, with --realtime).
     #[arg(long)]
     hog: bool,
-    /// Show what the simulator's data files offer (drinks, containers,
-    /// cameras, scenarios) and exit.
-    #[arg(long)]
-    list: bool,
     /// Run this perception executable instead of the one next to `pour`
     /// (another build, e.g. for a GPU, or a stand-in that speaks the same
     /// services); it gets `--instance NAME`.
@@ -170,9 +226,37 @@ struct SimArgs {
     perception: Option<std::path::PathBuf>,
 }
 
+impl CellArgs {
+    /// The pour of `drink` into `container` to `target_pct`, run as these
+    /// flags say.
+    fn sim_pour(self, drink: String, container: String, target_pct: f64) -> SimPour {
+        SimPour {
+            drink,
+            container,
+            target_pct,
+            seed: self.seed,
+            realtime: self.realtime,
+            instance: self.instance,
+            progress: !self.json,
+            max_sim_s: self.max_sim_s,
+            settle_s: self.settle_s,
+            camera: self.camera,
+            perturb: self.perturb,
+            scenario: self.scenario,
+            wait_for_glass_s: self.wait_for_glass_s,
+            require_rt: self.require_rt,
+            hog: self.hog,
+            perception_bin: self.perception,
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let Some(command) = cli.command else {
+        return words(cli.request.as_deref().unwrap_or(""), cli.words);
+    };
+    match command {
         Command::Sim(args) => sim(args),
         Command::Bench(BenchCommand::Pours(args)) => bench_pours(args),
         Command::Bench(BenchCommand::Ipc(args)) => launch::bench_ipc::cli(
@@ -254,24 +338,8 @@ fn sim(args: SimArgs) -> ExitCode {
             }
         };
     }
-    let request = SimPour {
-        drink: args.drink,
-        container: args.container,
-        target_pct: args.target,
-        seed: args.seed,
-        realtime: args.realtime,
-        instance: args.instance,
-        progress: !args.json,
-        max_sim_s: args.max_sim_s,
-        settle_s: args.settle_s,
-        camera: args.camera,
-        perturb: args.perturb,
-        scenario: args.scenario,
-        wait_for_glass_s: args.wait_for_glass_s,
-        require_rt: args.require_rt,
-        hog: args.hog,
-        perception_bin: args.perception,
-    };
+    let json = args.cell.json;
+    let request = args.cell.sim_pour(args.drink, args.container, args.target);
     // One JSON object per run, whatever happened; the operator's line on
     // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.
     match sim_pour::run(&request) {
@@ -279,7 +347,7 @@ fn sim(args: SimArgs) -> ExitCode {
             if let Some(line) = &summary.error {
                 eprintln!("pour: {line}");
             }
-            let printed = if args.json {
+            let printed = if json {
                 print_json(&summary)
             } else {
                 println!("{}", summary.text());
@@ -294,7 +362,7 @@ fn sim(args: SimArgs) -> ExitCode {
         Err(failure) => {
             let line = format!("{:#}", failure.error);
             eprintln!("pour: {line}");
-            if args.json {
+            if json {
                 print_json(&launch::report::FailedRun {
                     drink: request.drink.clone(),
                     container: request.container.clone(),
@@ -308,6 +376,53 @@ fn sim(args: SimArgs) -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// `pour "words"`, or the conversation when there are none. Exit 0: done
+/// (or the conversation ended); 1: the pour ended otherwise; 2: no pour
+/// ran (refused, a question left open, a cell that would not start).
+fn words(text: &str, args: WordsArgs) -> ExitCode {
+    let json = args.cell.json;
+    let catalogue = match Catalogue::from_cell(&launch::supervisor::binary_dir()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("pour: cannot read what the cell offers: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut interpreter = match args.interpreter {
+        InterpreterKind::Words => Interpreter::Words,
+        InterpreterKind::Llm => match launch::llm::LlmConfig::from_env() {
+            Ok(Some(config)) => Interpreter::Llm(Box::new(launch::llm::LlmInterpreter::new(config))),
+            Ok(None) => {
+                eprintln!("pour: --interpreter llm: no LLM configured (set POUR_LLM_BASE_URL and POUR_LLM_MODEL)");
+                return ExitCode::from(2);
+            }
+            Err(e) => {
+                eprintln!("pour: {e}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    let defaults = Defaults {
+        drink: args.drink,
+        container: args.container.clone(),
+    };
+    // The target is the words'; drink and container are placeholders.
+    let cell = args.cell.sim_pour(String::new(), args.container, 0.0);
+    let text = text.trim();
+    if text.is_empty() {
+        // A terminal: a conversation; a pipe: one request a line, the
+        // same loop without the prompt.
+        let stdin = std::io::stdin();
+        words_pour::converse(&mut stdin.lock(), &mut interpreter, &catalogue, &defaults, &cell, json);
+        return ExitCode::SUCCESS;
+    }
+    match words_pour::request(text, None, &mut interpreter, &catalogue, &defaults, &cell, json) {
+        Turn::Poured { done: true, .. } => ExitCode::SUCCESS,
+        Turn::Poured { done: false, .. } => ExitCode::FAILURE,
+        Turn::NotRun | Turn::Asked(_) | Turn::Refused => ExitCode::from(2),
     }
 }
 

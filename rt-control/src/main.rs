@@ -40,6 +40,11 @@ struct Args {
     /// under this request id; then wait for requests as usual.
     #[arg(long, value_name = "REQUEST_ID")]
     recover: Option<u64>,
+    /// Print the limits a request is held to (capacity level and margin,
+    /// the can's fill) as one JSON object, then exit: what `pour` tells
+    /// the operator before it asks for more than the controller gives.
+    #[arg(long)]
+    limits: bool,
 }
 
 fn main() -> ExitCode {
@@ -66,6 +71,15 @@ fn main() -> ExitCode {
     if let Err(e) = config.validate() {
         eprintln!("rt-control: {e}");
         return ExitCode::FAILURE;
+    }
+    if args.limits {
+        let limits = serde_json::json!({
+            "capacity_level": config.capacity_level,
+            "capacity_margin": config.capacity_margin,
+            "can_fill_ml": config.can.fill_ml,
+        });
+        println!("{limits}");
+        return ExitCode::SUCCESS;
     }
     let realtime = RealtimeRequest {
         fifo_priority: (args.rt_priority != 0).then_some(args.rt_priority),

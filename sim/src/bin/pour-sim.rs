@@ -60,6 +60,11 @@ struct Args {
     /// List drinks, containers, cameras and scenarios, then exit.
     #[arg(long)]
     list: bool,
+    /// With --list: one JSON object instead, each container with its
+    /// capacity and volume curve (what `pour "200 ml of coke"` converts
+    /// volumes to levels with).
+    #[arg(long, requires = "list")]
+    json: bool,
 }
 
 /// Exit status for a request the data files cannot serve (an unknown
@@ -68,6 +73,18 @@ const EXIT_BAD_REQUEST: u8 = 2;
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.list && args.json {
+        return match catalogue_json() {
+            Ok(text) => {
+                println!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("pour-sim: {e:#}");
+                ExitCode::from(EXIT_BAD_REQUEST)
+            }
+        };
+    }
     if args.list {
         println!("drinks:     {}", Drink::list().join(", "));
         println!("containers: {}", Container::list().join(", "));
@@ -95,6 +112,53 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Points of each container's volume curve: every 1 % of the height (a
+/// piecewise-linear curve through them is within 0.1 ml of the profile's).
+const CURVE_STEPS: usize = 100;
+
+/// What the data files offer, as one JSON object: the names, and for each
+/// container whether it is there and transparent, its capacity at the rim
+/// and its volume against level (% of the inner height), as a cell's
+/// catalogue of measured glasses would give it.
+fn catalogue_json() -> anyhow::Result<String> {
+    let mut containers = Vec::new();
+    for name in Container::list() {
+        let entry = match Container::load(name)? {
+            None => serde_json::json!({ "name": name, "present": false }),
+            Some(c) => {
+                let height_m = c.inner_height_m();
+                let curve: Vec<[f64; 2]> = (0..=CURVE_STEPS)
+                    .map(|k| {
+                        let level_pct = 100.0 * k as f64 / CURVE_STEPS as f64;
+                        let volume_ml = c.volume_ml_at_height(height_m * level_pct / 100.0);
+                        [level_pct, (volume_ml * 100.0).round() / 100.0]
+                    })
+                    .collect();
+                serde_json::json!({
+                    "name": name,
+                    "present": true,
+                    "transparent": c.transparent(),
+                    "inner_height_mm": height_m * 1000.0,
+                    "capacity_ml": (c.capacity_ml() * 100.0).round() / 100.0,
+                    "volume_curve": curve,
+                })
+            }
+        };
+        containers.push(entry);
+    }
+    let scenarios: Vec<_> = sim::scenario::SCENARIOS
+        .iter()
+        .map(|(_, name, what)| serde_json::json!({ "name": name, "what": what }))
+        .collect();
+    let value = serde_json::json!({
+        "drinks": Drink::list(),
+        "containers": containers,
+        "cameras": CameraConfig::list(),
+        "scenarios": scenarios,
+    });
+    Ok(serde_json::to_string(&value)?)
 }
 
 /// The cell the arguments ask for, every name checked against the data files.
