@@ -214,6 +214,10 @@ pub fn parse(text: &str) -> Result<Said, Refusal> {
                 containers.push(c.to_string());
             }
             at = take(len + 1, &mut used);
+        } else if let Some((len, ml)) = article_unit(&tokens, at) {
+            // "a pint of beer", "a liter of water": one of the unit.
+            amounts.push((Amount::VolumeMl(ml), said(len)));
+            at = take(len, &mut used);
         } else if let Some((len, name)) = container_at(&tokens, at) {
             if let Some(c) = name {
                 containers.push(c.to_string());
@@ -353,6 +357,16 @@ pub fn parse(text: &str) -> Result<Said, Refusal> {
     })
 }
 
+/// "a pint", "an ounce": one unit of volume (not "a cup", the container,
+/// nor "a can", the whole can).
+fn article_unit(tokens: &[String], at: usize) -> Option<(usize, f64)> {
+    if !matches!(tokens[at].as_str(), "a" | "an") {
+        return None;
+    }
+    let (len, ml) = lexicon::longest(lexicon::VOLUME_UNITS, tokens, at + 1)?;
+    (ml != CAN_UNIT && tokens[at + 1] != "cup" && tokens[at + 1].len() > 1).then_some((len + 1, ml))
+}
+
 fn amount_is_zero(a: &Amount) -> bool {
     match a {
         Amount::LevelPct(v) | Amount::VolumeMl(v) | Amount::Cans(v) | Amount::Bare(v) => *v == 0.0,
@@ -369,14 +383,15 @@ struct After {
 /// A container word at `at` ("bowl", "measuring cup", "glass"): its
 /// length and pour-sim's name (`None`: whatever container is there).
 fn container_at(tokens: &[String], at: usize) -> Option<(usize, Option<&'static str>)> {
-    let plural = tokens.get(at).and_then(|t| t.strip_suffix('s')).map(str::to_string);
     if let Some(found) = lexicon::longest(lexicon::CONTAINERS, tokens, at) {
         return Some(found);
     }
     // "glasses", "bowls": counted containers.
-    let p = plural?;
-    let single = [p];
-    lexicon::longest(lexicon::CONTAINERS, &single, 0).filter(|(len, _)| *len == 1)
+    let word = tokens.get(at)?;
+    [word.strip_suffix("es"), word.strip_suffix('s')]
+        .into_iter()
+        .flatten()
+        .find_map(|single| lexicon::longest(lexicon::CONTAINERS, &[single.to_string()], 0))
 }
 
 /// What the number at `end - n.len .. end` counts: a unit, a container
