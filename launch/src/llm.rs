@@ -12,7 +12,9 @@
 //! is sent in the Authorization header only: never logged or printed, and
 //! taken out of every error message.
 
-use crate::words::{self, Amount, Catalogue, Defaults, DrinkSaid, Interpretation, Question, Refusal, Said};
+use crate::words::{
+    self, Amount, Catalogue, Defaults, DrinkSaid, Interpretation, Question, Refusal, Said,
+};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -99,18 +101,24 @@ impl LlmConfig {
     /// `Ok(None)` when no base URL is set anywhere (no LLM configured).
     pub fn from_env() -> Result<Option<Self>, LlmError> {
         let env = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
-        let file_path = env("POUR_LLM_CONFIG").map(PathBuf::from).or_else(default_config_path);
+        let file_path = env("POUR_LLM_CONFIG")
+            .map(PathBuf::from)
+            .or_else(default_config_path);
         let file = match &file_path {
-            Some(path) if path.is_file() || env("POUR_LLM_CONFIG").is_some() => read_config_file(path)?,
+            Some(path) if path.is_file() || env("POUR_LLM_CONFIG").is_some() => {
+                read_config_file(path)?
+            }
             _ => ConfigFile::default(),
         };
         let Some(base_url) = env("POUR_LLM_BASE_URL").or(file.base_url) else {
             return Ok(None);
         };
-        let model = env("POUR_LLM_MODEL").or(file.model).ok_or(LlmError::Config {
-            key: "POUR_LLM_MODEL",
-            why: "not set (the model's name on the server)".to_string(),
-        })?;
+        let model = env("POUR_LLM_MODEL")
+            .or(file.model)
+            .ok_or(LlmError::Config {
+                key: "POUR_LLM_MODEL",
+                why: "not set (the model's name on the server)".to_string(),
+            })?;
         let timeout_s = match env("POUR_LLM_TIMEOUT_S") {
             Some(text) => text.trim().parse::<f64>().map_err(|_| LlmError::Config {
                 key: "POUR_LLM_TIMEOUT_S",
@@ -118,13 +126,20 @@ impl LlmConfig {
             })?,
             None => file.timeout_s.unwrap_or(DEFAULT_TIMEOUT_S),
         };
-        let api_key = env("POUR_LLM_API_KEY").or(file.api_key).map(|k| ApiKey::new(&k));
+        let api_key = env("POUR_LLM_API_KEY")
+            .or(file.api_key)
+            .map(|k| ApiKey::new(&k));
         LlmConfig::new(&base_url, &model, api_key, timeout_s).map(Some)
     }
 
     /// A configuration, checked: an http(s) URL, a model name, a time-out
     /// of 0.1-300 s.
-    pub fn new(base_url: &str, model: &str, api_key: Option<ApiKey>, timeout_s: f64) -> Result<Self, LlmError> {
+    pub fn new(
+        base_url: &str,
+        model: &str,
+        api_key: Option<ApiKey>,
+        timeout_s: f64,
+    ) -> Result<Self, LlmError> {
         let base_url = base_url.trim().trim_end_matches('/').to_string();
         if !(base_url.starts_with("http://") || base_url.starts_with("https://")) {
             return Err(LlmError::Config {
@@ -181,9 +196,7 @@ pub struct LlmInterpreter {
 
 impl LlmInterpreter {
     pub fn new(config: LlmConfig) -> Self {
-        let agent = ureq::AgentBuilder::new()
-            .timeout(config.timeout)
-            .build();
+        let agent = ureq::AgentBuilder::new().timeout(config.timeout).build();
         LlmInterpreter {
             config,
             agent,
@@ -193,16 +206,24 @@ impl LlmInterpreter {
 
     /// The operator's words, read by the model, checked as typed words are.
     /// Every failure is a refusal naming what went wrong, without the key.
-    pub fn interpret(&mut self, text: &str, catalogue: &Catalogue, defaults: &Defaults) -> Interpretation {
+    pub fn interpret(
+        &mut self,
+        text: &str,
+        catalogue: &Catalogue,
+        defaults: &Defaults,
+    ) -> Interpretation {
         if self.messages.is_empty() {
-            self.messages.push(json!({ "role": "system", "content": system_prompt(catalogue, defaults) }));
+            self.messages
+                .push(json!({ "role": "system", "content": system_prompt(catalogue, defaults) }));
         }
-        self.messages.push(json!({ "role": "user", "content": text }));
+        self.messages
+            .push(json!({ "role": "user", "content": text }));
         let answer = self.ask().and_then(|body| tool_call(&body));
         let interpretation = match answer {
             Ok(ToolCall::Pour(said)) => words::resolve(&said, catalogue, defaults),
             Ok(ToolCall::AskUser(question)) => {
-                self.messages.push(json!({ "role": "assistant", "content": question }));
+                self.messages
+                    .push(json!({ "role": "assistant", "content": question }));
                 Interpretation::Ask(Question {
                     text: question,
                     said: Said::default(),
@@ -230,13 +251,17 @@ impl LlmInterpreter {
             "tool_choice": "auto",
             "temperature": 0,
         });
-        let mut request = self.agent.post(&url).set("Content-Type", "application/json");
+        let mut request = self
+            .agent
+            .post(&url)
+            .set("Content-Type", "application/json");
         if let Some(ApiKey(key)) = &self.config.api_key {
             request = request.set("Authorization", &format!("Bearer {key}"));
         }
         let started = Instant::now();
         let base_url = self.config.base_url.clone();
-        let timed_out = |started: Instant| started.elapsed() + Duration::from_millis(50) >= self.config.timeout;
+        let timed_out =
+            |started: Instant| started.elapsed() + Duration::from_millis(50) >= self.config.timeout;
         match request.send_string(&body.to_string()) {
             Ok(response) => read_body(response).map_err(|e| {
                 if timed_out(started) {
@@ -304,13 +329,18 @@ enum ToolCall {
 /// The first tool call of a chat completion's body.
 fn tool_call(body: &str) -> Result<ToolCall, LlmError> {
     let malformed = |detail: String| LlmError::Malformed { detail };
-    let value: Value = serde_json::from_str(body).map_err(|e| malformed(format!("not JSON ({e})")))?;
+    let value: Value =
+        serde_json::from_str(body).map_err(|e| malformed(format!("not JSON ({e})")))?;
     let message = value
         .pointer("/choices/0/message")
         .ok_or_else(|| malformed("no choices[0].message".to_string()))?;
     let call = message.pointer("/tool_calls/0/function");
     let Some(call) = call else {
-        let text = message.get("content").and_then(Value::as_str).unwrap_or("").trim();
+        let text = message
+            .get("content")
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .trim();
         return Err(LlmError::NoToolCall {
             text: text.chars().take(QUOTED_CHARS).collect(),
         });
@@ -318,10 +348,16 @@ fn tool_call(body: &str) -> Result<ToolCall, LlmError> {
     let name = call.get("name").and_then(Value::as_str).unwrap_or("");
     // OpenAI sends the arguments as a JSON string; some servers as an object.
     let arguments: Value = match call.get("arguments") {
-        Some(Value::String(text)) => serde_json::from_str(text).map_err(|e| LlmError::BadArguments {
-            tool: if name == "ask_user" { "ask_user" } else { "pour" },
-            detail: format!("not JSON ({e})"),
-        })?,
+        Some(Value::String(text)) => {
+            serde_json::from_str(text).map_err(|e| LlmError::BadArguments {
+                tool: if name == "ask_user" {
+                    "ask_user"
+                } else {
+                    "pour"
+                },
+                detail: format!("not JSON ({e})"),
+            })?
+        }
         Some(v @ Value::Object(_)) => v.clone(),
         _ => Value::Object(Default::default()),
     };
@@ -337,7 +373,9 @@ fn tool_call(body: &str) -> Result<ToolCall, LlmError> {
                     tool: "ask_user",
                     detail: "no question".to_string(),
                 })?;
-            Ok(ToolCall::AskUser(question.chars().take(QUOTED_CHARS).collect()))
+            Ok(ToolCall::AskUser(
+                question.chars().take(QUOTED_CHARS).collect(),
+            ))
         }
         other => Err(LlmError::UnknownTool {
             name: other.chars().take(40).collect(),
@@ -355,10 +393,11 @@ struct PourArgs {
 
 /// The pour tool's arguments as words would have said them.
 fn pour_call(arguments: &Value) -> Result<ToolCall, LlmError> {
-    let args: PourArgs = serde_json::from_value(arguments.clone()).map_err(|e| LlmError::BadArguments {
-        tool: "pour",
-        detail: e.to_string(),
-    })?;
+    let args: PourArgs =
+        serde_json::from_value(arguments.clone()).map_err(|e| LlmError::BadArguments {
+            tool: "pour",
+            detail: e.to_string(),
+        })?;
     let (amount, amount_words) = match (args.target_level_pct, args.volume_ml) {
         (Some(pct), Some(ml)) => {
             return Ok(ToolCall::Refused(Refusal::TwoAmounts {
@@ -372,31 +411,48 @@ fn pour_call(arguments: &Value) -> Result<ToolCall, LlmError> {
     };
     if let Some(Amount::LevelPct(v) | Amount::VolumeMl(v)) = &amount {
         if !v.is_finite() {
-            return Ok(ToolCall::Refused(Refusal::NotANumber { words: amount_words }));
+            return Ok(ToolCall::Refused(Refusal::NotANumber {
+                words: amount_words,
+            }));
         }
         if *v < 0.0 {
-            return Ok(ToolCall::Refused(Refusal::Negative { words: amount_words }));
+            return Ok(ToolCall::Refused(Refusal::Negative {
+                words: amount_words,
+            }));
         }
         if *v == 0.0 {
-            return Ok(ToolCall::Refused(Refusal::Zero { words: amount_words }));
+            return Ok(ToolCall::Refused(Refusal::Zero {
+                words: amount_words,
+            }));
         }
     }
     // Names through the same lexicon as typed words ("Coca-Cola", "the
     // measuring cup").
-    let drink = match args.drink.as_deref().map(str::trim).filter(|d| !d.is_empty()) {
+    let drink = match args
+        .drink
+        .as_deref()
+        .map(str::trim)
+        .filter(|d| !d.is_empty())
+    {
         None => DrinkSaid::None,
         Some(d) => match words::parse(d).map(|s| s.drink) {
-            Ok(DrinkSaid::None | DrinkSaid::Any) | Err(_) => DrinkSaid::Unstocked(d.chars().take(40).collect()),
+            Ok(DrinkSaid::None | DrinkSaid::Any) | Err(_) => {
+                DrinkSaid::Unstocked(d.chars().take(40).collect())
+            }
             Ok(said) => said,
         },
     };
-    let container = match args.container.as_deref().map(str::trim).filter(|c| !c.is_empty()) {
-        None => None,
-        Some(c) => Some(match words::parse(c).ok().and_then(|s| s.container) {
-            Some(name) => name,
-            None => c.chars().take(40).collect(),
-        }),
-    };
+    let container = args
+        .container
+        .as_deref()
+        .map(str::trim)
+        .filter(|c| !c.is_empty())
+        .map(|c| {
+            words::parse(c)
+                .ok()
+                .and_then(|s| s.container)
+                .unwrap_or_else(|| c.chars().take(40).collect())
+        });
     Ok(ToolCall::Pour(Said {
         drink,
         containers_named: container.iter().cloned().collect(),

@@ -394,7 +394,9 @@ fn words(text: &str, args: WordsArgs) -> ExitCode {
     let mut interpreter = match args.interpreter {
         InterpreterKind::Words => Interpreter::Words,
         InterpreterKind::Llm => match launch::llm::LlmConfig::from_env() {
-            Ok(Some(config)) => Interpreter::Llm(Box::new(launch::llm::LlmInterpreter::new(config))),
+            Ok(Some(config)) => {
+                Interpreter::Llm(Box::new(launch::llm::LlmInterpreter::new(config)))
+            }
             Ok(None) => {
                 eprintln!("pour: --interpreter llm: no LLM configured (set POUR_LLM_BASE_URL and POUR_LLM_MODEL)");
                 return ExitCode::from(2);
@@ -416,12 +418,27 @@ fn words(text: &str, args: WordsArgs) -> ExitCode {
         // A terminal: a conversation; a pipe: one request a line, the
         // same loop without the prompt.
         let stdin = std::io::stdin();
-        words_pour::converse(&mut stdin.lock(), &mut interpreter, &catalogue, &defaults, &cell, json);
+        words_pour::converse(
+            &mut stdin.lock(),
+            &mut interpreter,
+            &catalogue,
+            &defaults,
+            &cell,
+            json,
+        );
         return ExitCode::SUCCESS;
     }
-    match words_pour::request(text, None, &mut interpreter, &catalogue, &defaults, &cell, json) {
-        Turn::Poured { done: true, .. } => ExitCode::SUCCESS,
-        Turn::Poured { done: false, .. } => ExitCode::FAILURE,
+    match words_pour::request(
+        text,
+        None,
+        &mut interpreter,
+        &catalogue,
+        &defaults,
+        &cell,
+        json,
+    ) {
+        Turn::Poured(poured) if poured.done => ExitCode::SUCCESS,
+        Turn::Poured(_) => ExitCode::FAILURE,
         Turn::NotRun | Turn::Asked(_) | Turn::Refused => ExitCode::from(2),
     }
 }

@@ -145,7 +145,12 @@ pub fn interpret(text: &str, catalogue: &Catalogue, defaults: &Defaults) -> Inte
 }
 
 /// A reply to `question`: the new words complete what it asked about.
-pub fn interpret_reply(text: &str, question: &Question, catalogue: &Catalogue, defaults: &Defaults) -> Interpretation {
+pub fn interpret_reply(
+    text: &str,
+    question: &Question,
+    catalogue: &Catalogue,
+    defaults: &Defaults,
+) -> Interpretation {
     match parse(text) {
         Ok(said) => resolve(&said.completing(&question.said), catalogue, defaults),
         Err(refusal) => Interpretation::Refuse(refusal),
@@ -177,7 +182,11 @@ impl From<Refusal> for Stop {
     }
 }
 
-fn resolve_inner(said: &Said, catalogue: &Catalogue, defaults: &Defaults) -> Result<PourWords, Stop> {
+fn resolve_inner(
+    said: &Said,
+    catalogue: &Catalogue,
+    defaults: &Defaults,
+) -> Result<PourWords, Stop> {
     let unknown_drink = |said: &str| Refusal::UnknownDrink {
         said: said.to_string(),
         known: catalogue.drink_list(),
@@ -190,16 +199,21 @@ fn resolve_inner(said: &Said, catalogue: &Catalogue, defaults: &Defaults) -> Res
         _ => {}
     }
     if said.containers_named.len() > 1 {
-        let names: Vec<String> = said.containers_named.iter().map(|c| format!("the {c}")).collect();
+        let names: Vec<String> = said
+            .containers_named
+            .iter()
+            .map(|c| format!("the {c}"))
+            .collect();
         return Err(Stop::Ask(format!("Into {}?", or_list(&names))));
     }
     let container_name = said.container.as_deref().unwrap_or(&defaults.container);
-    let container = catalogue
-        .container(container_name)
-        .ok_or_else(|| Refusal::UnknownContainer {
-            said: container_name.to_string(),
-            known: catalogue.container_list(),
-        })?;
+    let container =
+        catalogue
+            .container(container_name)
+            .ok_or_else(|| Refusal::UnknownContainer {
+                said: container_name.to_string(),
+                known: catalogue.container_list(),
+            })?;
     let limits = catalogue.limits;
     let most_pct = limits.most_level_pct();
     let can_ml = limits.can_fill_ml;
@@ -277,7 +291,9 @@ fn resolve_inner(said: &Said, catalogue: &Catalogue, defaults: &Defaults) -> Res
             ));
             Some(most_pct)
         }
-        Some(l) if container.volume_ml_at(l) > can_ml + 0.5 => return Err(more_than_can(quoted).into()),
+        Some(l) if container.volume_ml_at(l) > can_ml + 0.5 => {
+            return Err(more_than_can(quoted).into())
+        }
         other => other,
     };
 
@@ -289,7 +305,12 @@ fn resolve_inner(said: &Said, catalogue: &Catalogue, defaults: &Defaults) -> Res
         DrinkSaid::None | DrinkSaid::Any | DrinkSaid::Unstocked(_) => match &defaults.drink {
             Some(d) if catalogue.has_drink(d) => d.clone(),
             Some(d) => return Err(unknown_drink(d).into()),
-            None => return Err(Stop::Ask(format!("Which drink: {}?", catalogue.drink_list()))),
+            None => {
+                return Err(Stop::Ask(format!(
+                    "Which drink: {}?",
+                    catalogue.drink_list()
+                )))
+            }
         },
     };
     let Some(level_pct) = level_pct else {

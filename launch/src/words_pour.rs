@@ -78,12 +78,7 @@ struct NotPoured<'a> {
 #[derive(Debug, Clone)]
 pub enum Turn {
     /// The pour ran; `done` or not.
-    Poured {
-        done: bool,
-        request: SimPour,
-        summary: Box<Summary>,
-        report: InterpretationReport,
-    },
+    Poured(Box<Poured>),
     /// The pour could not run (an unknown name, a cell that would not
     /// start).
     NotRun,
@@ -91,6 +86,15 @@ pub enum Turn {
     Asked(Question),
     /// Refused.
     Refused,
+}
+
+/// A pour that ran: the request, its report, how the words were read.
+#[derive(Debug, Clone)]
+pub struct Poured {
+    pub done: bool,
+    pub request: SimPour,
+    pub summary: Summary,
+    pub report: InterpretationReport,
 }
 
 /// One request: interpret `text`, pour or answer, print the report (one
@@ -114,7 +118,9 @@ pub fn request(
                 pour.target_level_pct,
                 pour.container,
                 pour.expected_volume_ml,
-                pour.note.as_ref().map_or(String::new(), |n| format!("; {n}"))
+                pour.note
+                    .as_ref()
+                    .map_or(String::new(), |n| format!("; {n}"))
             );
             let request = SimPour {
                 drink: pour.drink.clone(),
@@ -183,12 +189,12 @@ fn run_pour(text: &str, report: InterpretationReport, request: SimPour, json: bo
             } else {
                 println!("{}", summary.text());
             }
-            Turn::Poured {
+            Turn::Poured(Box::new(Poured {
                 done: sim_pour::succeeded(&summary),
                 request,
-                summary: Box::new(summary),
+                summary,
                 report,
-            }
+            }))
         }
         Err(failure) => {
             let line = format!("{:#}", failure.error);
@@ -224,9 +230,28 @@ fn print_json(value: &impl Serialize) {
 }
 
 /// Words that end the conversation.
-const QUIT: &[&str] = &["quit", "exit", "bye", "q", "done", "no thanks", "nothing", "goodbye"];
+const QUIT: &[&str] = &[
+    "quit",
+    "exit",
+    "bye",
+    "q",
+    "done",
+    "no thanks",
+    "nothing",
+    "goodbye",
+];
 /// Words that pour the last request again (after its checks failed).
-const AGAIN: &[&str] = &["again", "retry", "try again", "yes", "ok", "okay", "go", "ready", "done placing"];
+const AGAIN: &[&str] = &[
+    "again",
+    "retry",
+    "try again",
+    "yes",
+    "ok",
+    "okay",
+    "go",
+    "ready",
+    "done placing",
+];
 
 /// The conversation: requests read line by line from `input` until quit
 /// or the end of input. A question waits for its answer; a pour whose
@@ -248,7 +273,9 @@ pub fn converse(
             println!("{line}");
         }
     };
-    say("What shall I pour? (e.g. \"half a glass of coke\", \"200 ml of water\"; \"quit\" to stop)");
+    say(
+        "What shall I pour? (e.g. \"half a glass of coke\", \"200 ml of water\"; \"quit\" to stop)",
+    );
     loop {
         if terminal {
             eprint!("> ");
@@ -276,14 +303,22 @@ pub fn converse(
             retry = after_pour(&turn, &again.text, &say);
             continue;
         }
-        let turn = request(text, pending.as_ref(), interpreter, catalogue, &defaults, cell, json);
+        let turn = request(
+            text,
+            pending.as_ref(),
+            interpreter,
+            catalogue,
+            &defaults,
+            cell,
+            json,
+        );
         pending = None;
         retry = None;
         match &turn {
             Turn::Asked(q) => pending = Some(q.clone()),
-            Turn::Poured { request, .. } => {
+            Turn::Poured(poured) => {
                 // "top it up" next means the same drink.
-                defaults.drink = Some(request.drink.clone());
+                defaults.drink = Some(poured.request.drink.clone());
                 retry = after_pour(&turn, text, &say);
             }
             Turn::NotRun | Turn::Refused => say("Anything else?"),
@@ -301,16 +336,19 @@ struct Retry {
 
 /// After a pour: offer it again when the pre-pour checks stopped it.
 fn after_pour(turn: &Turn, text: &str, say: &dyn Fn(&str)) -> Option<Retry> {
-    let Turn::Poured {
+    let Turn::Poured(poured) = turn else {
+        return None;
+    };
+    let Poured {
         summary,
         request,
         report,
         ..
-    } = turn
-    else {
-        return None;
-    };
-    let checks_failed = matches!(summary.outcome.as_str(), "no_container" | "opaque_container");
+    } = poured.as_ref();
+    let checks_failed = matches!(
+        summary.outcome.as_str(),
+        "no_container" | "opaque_container"
+    );
     if checks_failed {
         say(if summary.outcome == "no_container" {
             "No cup was seen: please place a transparent cup under the can, then say \"again\" (or \"quit\")."

@@ -25,7 +25,10 @@ enum Reply {
 /// the request it got (headers and body) once it has.
 fn serve(reply: Reply) -> (String, mpsc::Receiver<String>) {
     let listener = TcpListener::bind("127.0.0.1:0").expect("bind a local port");
-    let url = format!("http://{}/v1", listener.local_addr().expect("local address"));
+    let url = format!(
+        "http://{}/v1",
+        listener.local_addr().expect("local address")
+    );
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
         let Ok((stream, _)) = listener.accept() else {
@@ -88,8 +91,13 @@ fn tool_call(tool: &str, arguments: serde_json::Value) -> String {
 
 fn catalogue() -> Catalogue {
     Catalogue::new(
-        ["coke", "mtn-dew", "sprite", "water", "beer"].map(String::from).to_vec(),
-        vec![ContainerInfo::cylinder("cup", 352.9), ContainerInfo::cylinder("bowl", 670.0)],
+        ["coke", "mtn-dew", "sprite", "water", "beer"]
+            .map(String::from)
+            .to_vec(),
+        vec![
+            ContainerInfo::cylinder("cup", 352.9),
+            ContainerInfo::cylinder("bowl", 670.0),
+        ],
         ControllerLimits::default(),
     )
     .expect("catalogue")
@@ -99,15 +107,19 @@ fn catalogue() -> Catalogue {
 /// the server saw, and the time it took.
 fn ask(reply: Reply, timeout_s: f64) -> (Interpretation, String, Duration) {
     let (url, seen) = serve(reply);
-    let config = LlmConfig::new(&url, "test-model", Some(ApiKey::new(KEY)), timeout_s).expect("config");
+    let config =
+        LlmConfig::new(&url, "test-model", Some(ApiKey::new(KEY)), timeout_s).expect("config");
     let defaults = Defaults {
         drink: None,
         container: "cup".into(),
     };
     let started = Instant::now();
-    let got = LlmInterpreter::new(config).interpret("half a glass of coke", &catalogue(), &defaults);
+    let got =
+        LlmInterpreter::new(config).interpret("half a glass of coke", &catalogue(), &defaults);
     let took = started.elapsed();
-    let request = seen.recv_timeout(Duration::from_secs(5)).unwrap_or_default();
+    let request = seen
+        .recv_timeout(Duration::from_secs(5))
+        .unwrap_or_default();
     (got, request, took)
 }
 
@@ -124,7 +136,8 @@ fn refusal(got: &Interpretation) -> String {
 
 #[test]
 fn llm_pour_tool_call_works() {
-    let args = serde_json::json!({ "drink": "Coca-Cola", "container": "cup", "target_level_pct": 50 });
+    let args =
+        serde_json::json!({ "drink": "Coca-Cola", "container": "cup", "target_level_pct": 50 });
     let (got, request, _) = ask(Reply::Answer(200, tool_call("pour", args)), 5.0);
     let Interpretation::Pour(p) = &got else {
         panic!("expected a pour, got {got:?}");
@@ -132,7 +145,10 @@ fn llm_pour_tool_call_works() {
     assert_eq!((p.drink.as_str(), p.container.as_str()), ("coke", "cup"));
     assert_eq!(p.target_level_pct, 50.0);
     // The request: the endpoint, the key in its header, both tools, the model.
-    assert!(request.starts_with("POST /v1/chat/completions"), "{request}");
+    assert!(
+        request.starts_with("POST /v1/chat/completions"),
+        "{request}"
+    );
     assert!(request.contains(&format!("Bearer {KEY}")), "{request}");
     let body: serde_json::Value =
         serde_json::from_str(request.split("\r\n\r\n").nth(1).unwrap_or("")).expect("a JSON body");
@@ -168,7 +184,10 @@ fn llm_ask_user_works() {
 
 #[test]
 fn llm_malformed_json_fails() {
-    let (got, _, _) = ask(Reply::Answer(200, "{\"choices\": [ {\"message\": ".into()), 5.0);
+    let (got, _, _) = ask(
+        Reply::Answer(200, "{\"choices\": [ {\"message\": ".into()),
+        5.0,
+    );
     let line = refusal(&got);
     assert!(line.contains("not a chat completion"), "{line}");
 }
@@ -189,7 +208,10 @@ fn llm_text_refusal_fails() {
     .to_string();
     let (got, _, _) = ask(Reply::Answer(200, body), 5.0);
     let line = refusal(&got);
-    assert!(line.contains("called neither pour nor ask_user") && line.contains("I cannot help"), "{line}");
+    assert!(
+        line.contains("called neither pour nor ask_user") && line.contains("I cannot help"),
+        "{line}"
+    );
 }
 
 #[test]
@@ -205,7 +227,10 @@ fn llm_target_150_pct_fails() {
     let args = serde_json::json!({ "drink": "coke", "container": "cup", "target_level_pct": 150 });
     let (got, _, _) = ask(Reply::Answer(200, tool_call("pour", args)), 5.0);
     let line = refusal(&got);
-    assert!(line.contains("more than the cup holds") && line.contains("91 %"), "{line}");
+    assert!(
+        line.contains("more than the cup holds") && line.contains("91 %"),
+        "{line}"
+    );
 }
 
 #[test]
@@ -221,9 +246,18 @@ fn llm_target_95_pct_cut_to_capacity_works() {
 #[test]
 fn llm_negative_and_both_amounts_fail() {
     for (args, part) in [
-        (serde_json::json!({ "drink": "coke", "volume_ml": -20 }), "negative"),
-        (serde_json::json!({ "drink": "coke", "volume_ml": 100, "target_level_pct": 30 }), "two amounts"),
-        (serde_json::json!({ "drink": "milk", "target_level_pct": 30 }), "there is no milk"),
+        (
+            serde_json::json!({ "drink": "coke", "volume_ml": -20 }),
+            "negative",
+        ),
+        (
+            serde_json::json!({ "drink": "coke", "volume_ml": 100, "target_level_pct": 30 }),
+            "two amounts",
+        ),
+        (
+            serde_json::json!({ "drink": "milk", "target_level_pct": 30 }),
+            "there is no milk",
+        ),
     ] {
         let (got, _, _) = ask(Reply::Answer(200, tool_call("pour", args)), 5.0);
         let line = refusal(&got);
@@ -233,7 +267,10 @@ fn llm_negative_and_both_amounts_fail() {
 
 #[test]
 fn llm_unknown_tool_fails() {
-    let (got, _, _) = ask(Reply::Answer(200, tool_call("launch_rocket", serde_json::json!({}))), 5.0);
+    let (got, _, _) = ask(
+        Reply::Answer(200, tool_call("launch_rocket", serde_json::json!({}))),
+        5.0,
+    );
     assert!(refusal(&got).contains("unknown tool"));
 }
 
@@ -244,7 +281,10 @@ fn llm_http_error_hides_key_fails() {
     let body = format!("{{\"error\": \"invalid key Bearer {KEY}\"}}");
     let (got, _, _) = ask(Reply::Answer(401, body), 5.0);
     let line = refusal(&got);
-    assert!(line.contains("HTTP 401") && line.contains("[redacted]"), "{line}");
+    assert!(
+        line.contains("HTTP 401") && line.contains("[redacted]"),
+        "{line}"
+    );
 }
 
 #[test]
@@ -254,8 +294,13 @@ fn llm_unreachable_fails() {
         .and_then(|l| l.local_addr())
         .expect("a free port")
         .port();
-    let config =
-        LlmConfig::new(&format!("http://127.0.0.1:{port}/v1"), "m", Some(ApiKey::new(KEY)), 2.0).expect("config");
+    let config = LlmConfig::new(
+        &format!("http://127.0.0.1:{port}/v1"),
+        "m",
+        Some(ApiKey::new(KEY)),
+        2.0,
+    )
+    .expect("config");
     let defaults = Defaults {
         drink: None,
         container: "cup".into(),
@@ -266,9 +311,13 @@ fn llm_unreachable_fails() {
 
 #[test]
 fn llm_config_debug_hides_key_works() {
-    let config = LlmConfig::new("http://127.0.0.1:1/v1", "m", Some(ApiKey::new(KEY)), 20.0).expect("config");
+    let config =
+        LlmConfig::new("http://127.0.0.1:1/v1", "m", Some(ApiKey::new(KEY)), 20.0).expect("config");
     let shown = format!("{config:?}");
-    assert!(!shown.contains(KEY) && shown.contains("[redacted]"), "{shown}");
+    assert!(
+        !shown.contains(KEY) && shown.contains("[redacted]"),
+        "{shown}"
+    );
     assert!(LlmConfig::new("ftp://x", "m", None, 20.0).is_err());
     assert!(LlmConfig::new("http://x", "m", None, 0.0).is_err());
 }

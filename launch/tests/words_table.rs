@@ -24,7 +24,10 @@ fn profile_curve(profile_mm: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut volume_mm3 = 0.0;
     let steps = 10_000;
     for k in 1..=steps {
-        let (z0, z1) = (height * (k - 1) as f64 / steps as f64, height * k as f64 / steps as f64);
+        let (z0, z1) = (
+            height * (k - 1) as f64 / steps as f64,
+            height * k as f64 / steps as f64,
+        );
         let (r0, r1) = (radius_at(z0), radius_at(z1));
         volume_mm3 += std::f64::consts::PI * (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
         if k % (steps / 100) == 0 {
@@ -40,14 +43,23 @@ fn catalogue() -> Catalogue {
         ContainerInfo::new(name, transparent, profile_curve(profile)).expect("curve")
     };
     Catalogue::new(
-        ["coke", "mtn-dew", "sprite", "water", "beer"].map(String::from).to_vec(),
+        ["coke", "mtn-dew", "sprite", "water", "beer"]
+            .map(String::from)
+            .to_vec(),
         vec![
             container("cup", true, &[[0.0, 35.0], [91.7, 35.0]]),
             container("measuring-cup", true, &[[0.0, 36.0], [70.5, 40.0]]),
             container(
                 "bowl",
                 true,
-                &[[0.0, 48.0], [3.0, 57.0], [8.0, 62.5], [15.0, 66.5], [28.0, 69.0], [48.0, 71.0]],
+                &[
+                    [0.0, 48.0],
+                    [3.0, 57.0],
+                    [8.0, 62.5],
+                    [15.0, 66.5],
+                    [28.0, 69.0],
+                    [48.0, 71.0],
+                ],
             ),
             container("mug", false, &[[0.0, 40.0], [95.0, 40.0]]),
             ContainerInfo {
@@ -215,7 +227,13 @@ fn words_table_works() {
         }
     }
     assert!(TABLE.len() >= 60, "{} phrasings", TABLE.len());
-    assert!(failures.is_empty(), "{} of {} failed:\n{}", failures.len(), TABLE.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} failed:\n{}",
+        failures.len(),
+        TABLE.len(),
+        failures.join("\n")
+    );
 }
 
 /// A question's answer completes the request it was about.
@@ -232,7 +250,11 @@ fn words_reply_completes_question_works() {
         ("pour 60 of coke", "percent", Level("coke", "cup", 60.0)),
         ("pour 60 of coke", "ml", Volume("coke", "cup", 60.0)),
         ("some soda", "sprite", Ask("How much sprite")),
-        ("half a glass of pop", "mountain dew", Level("mtn-dew", "cup", 50.0)),
+        (
+            "half a glass of pop",
+            "mountain dew",
+            Level("mtn-dew", "cup", 50.0),
+        ),
         ("top it up", "the moon", Refuse("could not make out")),
     ];
     for (first, reply, expect) in steps {
@@ -249,21 +271,69 @@ fn words_reply_completes_question_works() {
             }
             _ => false,
         };
-        assert!(ok, "{first:?} then {reply:?}: expected {expect:?}, got {got:?}");
+        assert!(
+            ok,
+            "{first:?} then {reply:?}: expected {expect:?}, got {got:?}"
+        );
     }
 }
 
 /// Words from the parser's own vocabulary, in any order, with numbers.
 fn phrase() -> impl Strategy<Value = String> {
     let word = prop::sample::select(vec![
-        "half", "a", "glass", "of", "coke", "ml", "percent", "%", "fill", "it", "to", "top", "up",
-        "two", "hundred", "and", "fifty", "third", "quarters", "three", "l", "fl", "oz", "cups",
-        "bowl", "measuring", "cup", "the", "whole", "can", "some", "soda", "water", "minus", "-",
-        "1/2", "½", "million", "little", "don't", "grams", "in", "lemon-lime", "0", "1,000", ".5",
+        "half",
+        "a",
+        "glass",
+        "of",
+        "coke",
+        "ml",
+        "percent",
+        "%",
+        "fill",
+        "it",
+        "to",
+        "top",
+        "up",
+        "two",
+        "hundred",
+        "and",
+        "fifty",
+        "third",
+        "quarters",
+        "three",
+        "l",
+        "fl",
+        "oz",
+        "cups",
+        "bowl",
+        "measuring",
+        "cup",
+        "the",
+        "whole",
+        "can",
+        "some",
+        "soda",
+        "water",
+        "minus",
+        "-",
+        "1/2",
+        "½",
+        "million",
+        "little",
+        "don't",
+        "grams",
+        "in",
+        "lemon-lime",
+        "0",
+        "1,000",
+        ".5",
     ]);
     let number = (-1e6f64..1e9).prop_map(|v| format!("{v}"));
-    prop::collection::vec(prop_oneof![3 => word.prop_map(String::from), 1 => number], 0..14)
-        .prop_map(|w| w.join(" "))
+    prop::collection::vec(
+        prop_oneof![3 => word.prop_map(String::from), 1 => number],
+        0..14,
+    )
+    .prop_map(|w| w.join(" "))
 }
 
 proptest! {

@@ -54,7 +54,11 @@ pub struct ContainerInfo {
 impl ContainerInfo {
     /// A container from its curve, checked (levels from 0 to 100, volumes
     /// rising, capacity the volume at 100 %).
-    pub fn new(name: &str, transparent: bool, volume_curve: Vec<[f64; 2]>) -> Result<Self, CatalogueError> {
+    pub fn new(
+        name: &str,
+        transparent: bool,
+        volume_curve: Vec<[f64; 2]>,
+    ) -> Result<Self, CatalogueError> {
         let info = ContainerInfo {
             name: name.to_string(),
             present: true,
@@ -92,7 +96,9 @@ impl ContainerInfo {
         if c[0] != [0.0, 0.0] || c[c.len() - 1][0] != 100.0 {
             return Err(bad("the curve must run from [0, 0] to level 100 %"));
         }
-        if c.windows(2).any(|w| w[1][0] <= w[0][0] || w[1][1] <= w[0][1]) {
+        if c.windows(2)
+            .any(|w| w[1][0] <= w[0][0] || w[1][1] <= w[0][1])
+        {
             return Err(bad("levels and volumes must rise"));
         }
         if (c[c.len() - 1][1] - self.capacity_ml).abs() > 0.5 {
@@ -240,7 +246,10 @@ pub(crate) fn or_list(items: &[String]) -> String {
 }
 
 /// Runs `program args` and reads its stdout as one JSON object.
-fn ask_json<T: serde::de::DeserializeOwned>(program: &Path, args: &[&str]) -> Result<T, CatalogueError> {
+fn ask_json<T: serde::de::DeserializeOwned>(
+    program: &Path,
+    args: &[&str],
+) -> Result<T, CatalogueError> {
     let name = program.display().to_string();
     let output = Command::new(program)
         .args(args)

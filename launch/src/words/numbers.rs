@@ -16,7 +16,10 @@ pub fn tokens(text: &str) -> Vec<String> {
         let c = chars[i];
         let next_digit = chars.get(i + 1).is_some_and(char::is_ascii_digit);
         let at_word_start = i == 0 || !chars[i - 1].is_alphanumeric();
-        if c.is_ascii_digit() || (c == '.' && next_digit) || (c == '-' && next_digit && at_word_start) {
+        if c.is_ascii_digit()
+            || (c == '.' && next_digit)
+            || (c == '-' && next_digit && at_word_start)
+        {
             let start = i;
             i += 1;
             while i < chars.len() {
@@ -56,7 +59,11 @@ pub fn tokens(text: &str) -> Vec<String> {
 fn number_token(chars: &[char]) -> String {
     let text: String = chars.iter().collect();
     let groups: Vec<&str> = text.split(',').collect();
-    if groups.len() > 1 && groups[1..].iter().all(|g| g.len() >= 3 && g[..3].chars().all(|c| c.is_ascii_digit())) {
+    if groups.len() > 1
+        && groups[1..]
+            .iter()
+            .all(|g| g.len() >= 3 && g[..3].chars().all(|c| c.is_ascii_digit()))
+    {
         text.replace(',', "")
     } else {
         text.replace(',', ".")
@@ -189,19 +196,29 @@ pub fn number_at(tokens: &[String], at: usize) -> Option<Number> {
         }
         if t(1).and_then(scale_word).is_some() || t(1) == Some("dozen") {
             let rest = number_at(tokens, at + 1)?;
-            return Some(Number { len: rest.len + 1, ..rest });
+            return Some(Number {
+                len: rest.len + 1,
+                ..rest
+            });
         }
         return None;
     }
     if let Some((value, kind)) = t(0).and_then(digits) {
-        let mut n = Number { value, kind, len: 1 };
+        let mut n = Number {
+            value,
+            kind,
+            len: 1,
+        };
         // "1 1/2".
         if let Some((f, NumberKind::Fraction)) = t(1).and_then(digits) {
             n.value += f;
             n.len += 1;
         }
         // "2 and a half".
-        if t(n.len) == Some("and") && matches!(t(n.len + 1), Some("a" | "one")) && t(n.len + 2) == Some("half") {
+        if t(n.len) == Some("and")
+            && matches!(t(n.len + 1), Some("a" | "one"))
+            && t(n.len + 2) == Some("half")
+        {
             n.value += 0.5;
             n.len += 3;
         }
@@ -258,7 +275,10 @@ fn words_number(tokens: &[String], at: usize) -> Option<Number> {
         kind: NumberKind::Count,
         len,
     };
-    if t(n.len) == Some("and") && matches!(t(n.len + 1), Some("a" | "one")) && t(n.len + 2) == Some("half") {
+    if t(n.len) == Some("and")
+        && matches!(t(n.len + 1), Some("a" | "one"))
+        && t(n.len + 2) == Some("half")
+    {
         n.value += 0.5;
         n.len += 3;
     } else if let Some(d) = t(n.len).and_then(denominator) {

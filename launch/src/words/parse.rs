@@ -113,7 +113,9 @@ fn with_unit(n: f64, unit: Unit) -> Amount {
 /// said, a negative or zero amount, a weight, two amounts, a negation).
 pub fn parse(text: &str) -> Result<Said, Refusal> {
     if text.chars().count() > MAX_CHARS {
-        return Err(Refusal::TooLong { max_chars: MAX_CHARS });
+        return Err(Refusal::TooLong {
+            max_chars: MAX_CHARS,
+        });
     }
     let tokens = numbers::tokens(text);
     if tokens.is_empty() {
@@ -142,8 +144,13 @@ pub fn parse(text: &str) -> Result<Said, Refusal> {
     let mut at = 0;
     while at < tokens.len() {
         let negative = tokens[at].starts_with('-')
-            || (numbers::negative_word(&tokens[at]) && numbers::number_at(&tokens, at + 1).is_some());
-        let from = if numbers::negative_word(&tokens[at]) { at + 1 } else { at };
+            || (numbers::negative_word(&tokens[at])
+                && numbers::number_at(&tokens, at + 1).is_some());
+        let from = if numbers::negative_word(&tokens[at]) {
+            at + 1
+        } else {
+            at
+        };
         let Some(n) = numbers::number_at(&tokens, from) else {
             at += 1;
             continue;
@@ -397,12 +404,19 @@ fn container_at(tokens: &[String], at: usize) -> Option<(usize, Option<&'static 
 /// What the number at `end - n.len .. end` counts: a unit, a container
 /// ("half a glass"), or nothing said (a bare number, or a fraction of the
 /// container when it is one: "fill it to a third").
-fn amount_after(tokens: &[String], end: usize, n: numbers::Number) -> Result<(Amount, After), Refusal> {
+fn amount_after(
+    tokens: &[String],
+    end: usize,
+    n: numbers::Number,
+) -> Result<(Amount, After), Refusal> {
     let t = |k: usize| tokens.get(k).map(String::as_str);
     let mut at = end;
     // "half of", "half a", "two thirds of the".
     let skip_articles = |mut k: usize| {
-        while matches!(t(k), Some("of" | "a" | "an" | "the" | "it's" | "its" | "your" | "my" | "that" | "this")) {
+        while matches!(
+            t(k),
+            Some("of" | "a" | "an" | "the" | "it's" | "its" | "your" | "my" | "that" | "this")
+        ) {
             k += 1;
         }
         k
@@ -414,7 +428,11 @@ fn amount_after(tokens: &[String], end: usize, n: numbers::Number) -> Result<(Am
     }
     // A fraction of a unit: "half a liter", "a quarter of a cup" is the
     // container (below), "a quarter liter" a volume.
-    let unit_from = if n.kind == NumberKind::Fraction { skip_articles(at) } else { at };
+    let unit_from = if n.kind == NumberKind::Fraction {
+        skip_articles(at)
+    } else {
+        at
+    };
     let is_container_cup = n.kind == NumberKind::Fraction && t(unit_from) == Some("cup");
     if !is_container_cup {
         if let Some((len, ml)) = lexicon::longest(lexicon::VOLUME_UNITS, tokens, unit_from) {
@@ -441,7 +459,13 @@ fn amount_after(tokens: &[String], end: usize, n: numbers::Number) -> Result<(Am
         if n.kind == NumberKind::Count {
             // "one glass", "two glasses": glasses counted.
             if n.value == 1.0 {
-                return Ok((Amount::Fill, After { end: k + len, container: name.map(str::to_string) }));
+                return Ok((
+                    Amount::Fill,
+                    After {
+                        end: k + len,
+                        container: name.map(str::to_string),
+                    },
+                ));
             }
             return Err(Refusal::SeveralGlasses {
                 words: tokens[end - n.len..k + len].join(" "),
@@ -452,8 +476,18 @@ fn amount_after(tokens: &[String], end: usize, n: numbers::Number) -> Result<(Am
         return Ok((Amount::LevelPct(100.0 * n.value), After { end, container }));
     }
     if n.kind == NumberKind::Fraction {
-        let end = if matches!(t(at), Some("full" | "way")) { at + 1 } else { at };
-        return Ok((Amount::LevelPct(100.0 * n.value), After { end, container: None }));
+        let end = if matches!(t(at), Some("full" | "way")) {
+            at + 1
+        } else {
+            at
+        };
+        return Ok((
+            Amount::LevelPct(100.0 * n.value),
+            After {
+                end,
+                container: None,
+            },
+        ));
     }
     // A count followed by a word the parser does not know as a unit.
     if let Some(word) = t(at) {
@@ -471,7 +505,13 @@ fn amount_after(tokens: &[String], end: usize, n: numbers::Number) -> Result<(Am
             });
         }
     }
-    Ok((Amount::Bare(n.value), After { end, container: None }))
+    Ok((
+        Amount::Bare(n.value),
+        After {
+            end,
+            container: None,
+        },
+    ))
 }
 
 /// "... of the bowl", "... in the cup" after an amount: the container.
@@ -480,13 +520,20 @@ fn trailing_container(tokens: &[String], at: usize) -> (usize, Option<String>) {
     if tokens.get(k).map(String::as_str) == Some("full") {
         return (k + 1, None);
     }
-    while matches!(tokens.get(k).map(String::as_str), Some("of" | "a" | "an" | "the")) {
+    while matches!(
+        tokens.get(k).map(String::as_str),
+        Some("of" | "a" | "an" | "the")
+    ) {
         k += 1;
     }
     match container_at(tokens, k) {
         Some((len, name)) => {
             let end = k + len;
-            let end = if tokens.get(end).map(String::as_str) == Some("full") { end + 1 } else { end };
+            let end = if tokens.get(end).map(String::as_str) == Some("full") {
+                end + 1
+            } else {
+                end
+            };
             (end, name.map(str::to_string))
         }
         None => (at, None),
