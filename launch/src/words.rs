@@ -291,11 +291,15 @@ fn resolve_inner(
             ));
             Some(most_pct)
         }
-        Some(l) if container.volume_ml_at(l) > can_ml + 0.5 => {
-            return Err(more_than_can(quoted).into())
-        }
         other => other,
     };
+    // Whatever the amount was, the can must hold it (checked after the cut:
+    // a wide bowl's 91 % is more than a can).
+    if let Some(l) = level_pct {
+        if container.volume_ml_at(l) > can_ml + 0.5 {
+            return Err(more_than_can(quoted).into());
+        }
+    }
 
     let drink = match &said.drink {
         DrinkSaid::Named { name, .. } => name.clone(),

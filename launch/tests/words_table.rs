@@ -98,6 +98,16 @@ const TABLE: &[(&str, Option<&str>, Expect)] = &[
     ("200 ml of sprite", None, Volume("sprite", "cup", 200.0)),
     ("a little water", None, Level("water", "cup", 30.0)),
     ("top it up", Some("coke"), Level("coke", "cup", 91.0)),
+    (
+        "could you please pour me half a glass of coke, thanks",
+        None,
+        Level("coke", "cup", 50.0),
+    ),
+    ("fill the bowl halfway with water", None, Level("water", "bowl", 50.0)),
+    ("3/4 of a cup of sprite", None, Level("sprite", "cup", 75.0)),
+    ("two and a half dl of coke", None, Volume("coke", "cup", 250.0)),
+    ("a pint of beer", None, Refuse("more than the cup holds")),
+    ("pour nothing", None, Refuse("not pouring")),
     // Percentages.
     ("70% coke", None, Level("coke", "cup", 70.0)),
     ("coke to 40 per cent", None, Level("coke", "cup", 40.0)),

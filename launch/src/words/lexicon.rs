@@ -276,6 +276,8 @@ pub const NEGATIONS: &[&[&str]] = &[
     &["stop"],
     &["cancel"],
     &["no", "more"],
+    &["nothing"],
+    &["none"],
 ];
 
 /// Words that say nothing about the pour.

@@ -209,8 +209,9 @@ pub fn number_at(tokens: &[String], at: usize) -> Option<Number> {
             kind,
             len: 1,
         };
-        // "1 1/2".
-        if let Some((f, NumberKind::Fraction)) = t(1).and_then(digits) {
+        // "1 1/2": a whole number and a fraction.
+        let whole = kind == NumberKind::Count && value.fract() == 0.0;
+        if let (true, Some((f, NumberKind::Fraction))) = (whole, t(1).and_then(digits)) {
             n.value += f;
             n.len += 1;
         }
