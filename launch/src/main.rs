@@ -224,6 +224,12 @@ struct CellArgs {
     /// services); it gets `--instance NAME`.
     #[arg(long, value_name = "PATH")]
     perception: Option<std::path::PathBuf>,
+    /// rt-control's configuration (TOML, the keys of
+    /// `rt_control::ControllerConfig`; missing keys take their defaults),
+    /// e.g. `foam_hold_max_ms = 120000`. rt-control refuses a key out of
+    /// range at start, naming it.
+    #[arg(long, value_name = "PATH")]
+    controller_config: Option<std::path::PathBuf>,
 }
 
 impl CellArgs {
@@ -247,6 +253,7 @@ impl CellArgs {
             require_rt: self.require_rt,
             hog: self.hog,
             perception_bin: self.perception,
+            controller_config: self.controller_config,
         }
     }
 }
@@ -384,7 +391,10 @@ fn sim(args: SimArgs) -> ExitCode {
 /// ran (refused, a question left open, a cell that would not start).
 fn words(text: &str, args: WordsArgs) -> ExitCode {
     let json = args.cell.json;
-    let catalogue = match Catalogue::from_cell(&launch::supervisor::binary_dir()) {
+    let catalogue = match Catalogue::from_cell(
+        &launch::supervisor::binary_dir(),
+        args.cell.controller_config.as_deref(),
+    ) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("pour: cannot read what the cell offers: {e}");

@@ -40,6 +40,10 @@ struct Args {
     /// under this request id; then wait for requests as usual.
     #[arg(long, value_name = "REQUEST_ID")]
     recover: Option<u64>,
+    /// Check the configuration (`--config`, `--settle-min-ms`) and exit:
+    /// 0 when it is valid, else 1 and one line naming the first bad key.
+    #[arg(long)]
+    check_config: bool,
     /// Print the limits a request is held to (capacity level and margin,
     /// the can's fill) as one JSON object, then exit: what `pour` tells
     /// the operator before it asks for more than the controller gives.
@@ -71,6 +75,9 @@ fn main() -> ExitCode {
     if let Err(e) = config.validate() {
         eprintln!("rt-control: {e}");
         return ExitCode::FAILURE;
+    }
+    if args.check_config {
+        return ExitCode::SUCCESS;
     }
     if args.limits {
         let limits = serde_json::json!({

@@ -21,9 +21,13 @@ pub enum CatalogueError {
         program: String,
         source: std::io::Error,
     },
-    /// The program ran and failed.
-    #[error("{program} failed ({how})")]
-    Failed { program: String, how: String },
+    /// The program ran and failed; `said` is its first line on stderr.
+    #[error("{program} failed ({how}): {said}")]
+    Failed {
+        program: String,
+        how: String,
+        said: String,
+    },
     /// Its answer was not the JSON object expected.
     #[error("{program} answered with unexpected JSON: {source}")]
     Json {
@@ -187,10 +191,16 @@ struct SimList {
 
 impl Catalogue {
     /// The catalogue of the cell whose binaries are in `dir`: asks
-    /// pour-sim and rt-control.
-    pub fn from_cell(dir: &Path) -> Result<Self, CatalogueError> {
+    /// pour-sim, and rt-control under `controller_config` (its limits may
+    /// be configured).
+    pub fn from_cell(dir: &Path, controller_config: Option<&Path>) -> Result<Self, CatalogueError> {
         let list: SimList = ask_json(&sibling(dir, "pour-sim")?, &["--list", "--json"])?;
-        let limits: ControllerLimits = ask_json(&sibling(dir, "rt-control")?, &["--limits"])?;
+        let mut args = vec!["--limits".to_string()];
+        if let Some(path) = controller_config {
+            args.extend(["--config".to_string(), path.display().to_string()]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let limits: ControllerLimits = ask_json(&sibling(dir, "rt-control")?, &args)?;
         Catalogue::new(list.drinks, list.containers, limits)
     }
 
@@ -262,6 +272,12 @@ fn ask_json<T: serde::de::DeserializeOwned>(
         return Err(CatalogueError::Failed {
             program: format!("{name} {}", args.join(" ")),
             how: describe(output.status),
+            said: String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string(),
         });
     }
     serde_json::from_slice(&output.stdout).map_err(|source| CatalogueError::Json {
