@@ -60,27 +60,174 @@ pub fn paper_rows() -> Vec<PaperRow> {
         t1(70.0, [70.82, 0.78, 244.9, 240.0, 6.29, 26.19]),
         t1(80.0, [80.78, 0.64, 285.4, 283.8, 4.66, 26.96]),
         t1(90.0, [89.62, 0.53, 316.4, 318.4, 1.36, 36.0]),
-        row(t2, "mtn-dew", "cup", "1", 40.0, [40.6, 0.22, 128.7, 134.9, 4.03, 33.79]),
-        row(t2, "mtn-dew", "cup", "1", 60.0, [60.8, 0.22, 211.0, 211.8, 0.00, 24.98]),
-        row(t2, "mtn-dew", "cup", "1", 80.0, [79.9, 0.48, 287.0, 285.8, 1.41, 22.14]),
-        row(t2, "sprite", "cup", "1", 40.0, [40.4, 0.24, 135.0, 134.6, 0.82, 37.5]),
-        row(t2, "sprite", "cup", "1", 60.0, [60.7, 0.40, 213.7, 211.9, 0.47, 32.7]),
-        row(t2, "sprite", "cup", "1", 80.0, [80.3, 0.17, 294.7, 286.4, 3.77, 41.0]),
-        row(t2, "water", "cup", "1", 40.0, [39.9, 0.14, 131.0, 131.1, 4.97, 31.23]),
-        row(t2, "water", "cup", "1", 60.0, [60.3, 0.16, 217.0, 214.1, 3.74, 23.27]),
-        row(t2, "water", "cup", "1", 80.0, [80.2, 0.17, 295.3, 292.4, 0.47, 17.46]),
-        row(t3, "coke", "measuring-cup", "1", 40.0, [41.5, 0.61, 129.0, 128.7, 2.16, 38.67]),
-        row(t3, "coke", "measuring-cup", "1", 60.0, [60.2, 0.37, 193.7, 193.1, 4.71, 33.05]),
-        row(t3, "coke", "measuring-cup", "1", 80.0, [80.7, 0.22, 273.7, 260.7, 1.89, 32.17]),
-        row(t3, "coke", "bowl", "1", 30.0, [29.7, 0.29, 134.3, 137.9, 8.18, 52.3]),
-        row(t3, "coke", "bowl", "1", 35.0, [35.2, 0.29, 210.7, 210.4, 13.47, 76.2]),
-        row(t3, "coke", "bowl", "1", 40.0, [39.9, 0.047, 274.3, 267.8, 2.05, 99.1]),
-        row(t4, "coke", "cup", "2", 40.0, [40.5, 0.50, 129.3, 126.9, 3.09, 34.6]),
-        row(t4, "coke", "cup", "2", 60.0, [60.6, 0.59, 212.3, 207.5, 2.49, 35.2]),
-        row(t4, "coke", "cup", "2", 80.0, [80.9, 0.29, 285.7, 278.1, 3.40, 34.6]),
-        row(t4, "coke", "cup", "3", 40.0, [40.4, 0.66, 127.3, 128.1, 1.25, 50.4]),
-        row(t4, "coke", "cup", "3", 60.0, [60.2, 0.21, 210.3, 206.0, 2.49, 30.3]),
-        row(t4, "coke", "cup", "3", 80.0, [80.5, 0.59, 295.7, 278.3, 8.06, 30.6]),
+        row(
+            t2,
+            "mtn-dew",
+            "cup",
+            "1",
+            40.0,
+            [40.6, 0.22, 128.7, 134.9, 4.03, 33.79],
+        ),
+        row(
+            t2,
+            "mtn-dew",
+            "cup",
+            "1",
+            60.0,
+            [60.8, 0.22, 211.0, 211.8, 0.00, 24.98],
+        ),
+        row(
+            t2,
+            "mtn-dew",
+            "cup",
+            "1",
+            80.0,
+            [79.9, 0.48, 287.0, 285.8, 1.41, 22.14],
+        ),
+        row(
+            t2,
+            "sprite",
+            "cup",
+            "1",
+            40.0,
+            [40.4, 0.24, 135.0, 134.6, 0.82, 37.5],
+        ),
+        row(
+            t2,
+            "sprite",
+            "cup",
+            "1",
+            60.0,
+            [60.7, 0.40, 213.7, 211.9, 0.47, 32.7],
+        ),
+        row(
+            t2,
+            "sprite",
+            "cup",
+            "1",
+            80.0,
+            [80.3, 0.17, 294.7, 286.4, 3.77, 41.0],
+        ),
+        row(
+            t2,
+            "water",
+            "cup",
+            "1",
+            40.0,
+            [39.9, 0.14, 131.0, 131.1, 4.97, 31.23],
+        ),
+        row(
+            t2,
+            "water",
+            "cup",
+            "1",
+            60.0,
+            [60.3, 0.16, 217.0, 214.1, 3.74, 23.27],
+        ),
+        row(
+            t2,
+            "water",
+            "cup",
+            "1",
+            80.0,
+            [80.2, 0.17, 295.3, 292.4, 0.47, 17.46],
+        ),
+        row(
+            t3,
+            "coke",
+            "measuring-cup",
+            "1",
+            40.0,
+            [41.5, 0.61, 129.0, 128.7, 2.16, 38.67],
+        ),
+        row(
+            t3,
+            "coke",
+            "measuring-cup",
+            "1",
+            60.0,
+            [60.2, 0.37, 193.7, 193.1, 4.71, 33.05],
+        ),
+        row(
+            t3,
+            "coke",
+            "measuring-cup",
+            "1",
+            80.0,
+            [80.7, 0.22, 273.7, 260.7, 1.89, 32.17],
+        ),
+        row(
+            t3,
+            "coke",
+            "bowl",
+            "1",
+            30.0,
+            [29.7, 0.29, 134.3, 137.9, 8.18, 52.3],
+        ),
+        row(
+            t3,
+            "coke",
+            "bowl",
+            "1",
+            35.0,
+            [35.2, 0.29, 210.7, 210.4, 13.47, 76.2],
+        ),
+        row(
+            t3,
+            "coke",
+            "bowl",
+            "1",
+            40.0,
+            [39.9, 0.047, 274.3, 267.8, 2.05, 99.1],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "2",
+            40.0,
+            [40.5, 0.50, 129.3, 126.9, 3.09, 34.6],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "2",
+            60.0,
+            [60.6, 0.59, 212.3, 207.5, 2.49, 35.2],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "2",
+            80.0,
+            [80.9, 0.29, 285.7, 278.1, 3.40, 34.6],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "3",
+            40.0,
+            [40.4, 0.66, 127.3, 128.1, 1.25, 50.4],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "3",
+            60.0,
+            [60.2, 0.21, 210.3, 206.0, 2.49, 30.3],
+        ),
+        row(
+            t4,
+            "coke",
+            "cup",
+            "3",
+            80.0,
+            [80.5, 0.59, 295.7, 278.3, 8.06, 30.6],
+        ),
     ]
 }
 
@@ -108,7 +255,38 @@ pub struct Row {
     pub overflowed: usize,
     /// The trial furthest from the target: |final - target|, % of height.
     pub worst_abs_error_pct: f64,
+    /// Predicted minus weighed volume over the trials, ml, for each
+    /// predictor: vision through the container's curve, the can model's
+    /// outflow, the cylinder at the largest tilt (the paper's).
+    pub volume_error_vision: ErrorStats,
+    pub volume_error_flow: ErrorStats,
+    pub volume_error_cylinder: ErrorStats,
     pub seeds: Vec<u64>,
+}
+
+/// Mean, sigma and the largest magnitude of a set of errors (sign kept).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ErrorStats {
+    pub mean: f64,
+    pub sigma: f64,
+    pub worst: f64,
+    /// Trials that had this predictor.
+    pub n: usize,
+}
+
+impl ErrorStats {
+    pub fn of(errors: &[f64]) -> ErrorStats {
+        let (mean, sigma) = mean_sd(errors);
+        ErrorStats {
+            mean,
+            sigma,
+            worst: errors
+                .iter()
+                .copied()
+                .fold(0.0, |w, e| if e.abs() > w.abs() { e } else { w }),
+            n: errors.len(),
+        }
+    }
 }
 
 /// The predicted volume a row reports: by vision and the container's
@@ -152,6 +330,13 @@ pub fn run(
         let volumes: Vec<f64> = runs.iter().map(|s| s.volume_ml_scale).collect();
         let predicted: Vec<f64> = runs.iter().map(predicted_ml).collect();
         let times: Vec<f64> = runs.iter().map(|s| s.pour_time_s).collect();
+        let error_of = |predicted: &dyn Fn(&Summary) -> Option<f64>| {
+            let errors: Vec<f64> = runs
+                .iter()
+                .filter_map(|s| predicted(s).map(|p| p - s.volume_ml_scale))
+                .collect();
+            ErrorStats::of(&errors)
+        };
         let (final_pct, sigma_pct) = mean_sd(&finals);
         let (weighed_ml, sigma_ml) = mean_sd(&volumes);
         out.push(Row {
@@ -171,10 +356,62 @@ pub fn run(
                 .iter()
                 .map(|f| (f - paper.target_pct).abs())
                 .fold(0.0, f64::max),
+            volume_error_vision: error_of(&|s| s.predicted_volume_ml_vision),
+            volume_error_flow: error_of(&|s| Some(s.predicted_volume_ml_flow)),
+            volume_error_cylinder: error_of(&|s| Some(s.predicted_volume_ml)),
             seeds,
         });
     }
     Ok(out)
+}
+
+/// The volume predictors' errors (predicted minus the scale, ml), one line
+/// per row: mean, sigma and worst for each.
+pub fn predictors_markdown(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let cells = |e: &ErrorStats| {
+        if e.n == 0 {
+            "- | - | -".to_string()
+        } else {
+            format!("{:+.1} | {:.1} | {:+.1}", e.mean, e.sigma, e.worst)
+        }
+    };
+    for r in rows {
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.0} | {} | {} | {} |\n",
+            r.paper.drink,
+            r.paper.container,
+            r.paper.camera,
+            r.paper.target_pct,
+            cells(&r.volume_error_vision),
+            cells(&r.volume_error_flow),
+            cells(&r.volume_error_cylinder),
+        ));
+    }
+    let all = |pick: fn(&Row) -> &ErrorStats| {
+        // Pooled over rows: each row's mean and worst, weighted by trials.
+        let n: usize = rows.iter().map(|r| pick(r).n).sum();
+        let mean = rows
+            .iter()
+            .map(|r| pick(r).mean * pick(r).n as f64)
+            .sum::<f64>()
+            / n.max(1) as f64;
+        let worst =
+            rows.iter()
+                .map(|r| pick(r).worst)
+                .fold(0.0, |w: f64, e| if e.abs() > w.abs() { e } else { w });
+        format!("mean {mean:+.1} ml, worst {worst:+.1} ml over {n} trials")
+    };
+    out.push_str(&format!(
+        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}.\n",
+        all(|r| &r.volume_error_vision),
+        all(|r| &r.volume_error_flow),
+        all(|r| &r.volume_error_cylinder),
+    ));
+    out
 }
 
 /// The tables, in the paper's columns, ours then the paper's, then the
@@ -239,10 +476,18 @@ mod tests {
         // Spot checks against paper-notes.md.
         let coke_60 = rows
             .iter()
-            .find(|r| r.drink == "coke" && r.container == "cup" && r.camera == "1" && r.target_pct == 60.0)
+            .find(|r| {
+                r.drink == "coke" && r.container == "cup" && r.camera == "1" && r.target_pct == 60.0
+            })
             .unwrap();
-        assert_eq!((coke_60.final_pct, coke_60.weighed_ml, coke_60.time_s), (59.48, 196.8, 26.44));
-        let bowl_40 = rows.iter().find(|r| r.container == "bowl" && r.target_pct == 40.0).unwrap();
+        assert_eq!(
+            (coke_60.final_pct, coke_60.weighed_ml, coke_60.time_s),
+            (59.48, 196.8, 26.44)
+        );
+        let bowl_40 = rows
+            .iter()
+            .find(|r| r.container == "bowl" && r.target_pct == 40.0)
+            .unwrap();
         assert_eq!(bowl_40.sigma_pct, 0.047);
     }
 

@@ -91,6 +91,10 @@ pub struct Summary {
     /// (rt-control's `model_poured_ml`), ml: a prediction of the volume
     /// from the tilt history, beside the cylinder model's.
     pub predicted_volume_ml_flow: f64,
+    /// The final level by vision through the container's volume curve
+    /// (the cell's catalogue, `pour-sim --list --json`), ml; `None` when
+    /// vision saw no level or the container has no curve.
+    pub predicted_volume_ml_vision: Option<f64>,
     /// The pour's run folder (summary, time series, plot); `None` when
     /// none was written.
     pub run_dir: Option<String>,
@@ -122,7 +126,7 @@ impl Summary {
             "outcome            {}\n\
              target             {:.1} % of the {}\n\
              final level        {} by vision, {:.1} % by the scale\n\
-             volume             {:.1} ml by the scale, {:.1} ml predicted (cylinder model)\n\
+             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt\n\
              spill (sim truth)  {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
@@ -136,6 +140,9 @@ impl Summary {
             vision,
             self.final_level_pct_scale,
             self.volume_ml_scale,
+            self.predicted_volume_ml_vision
+                .map_or("(none)".to_string(), |v| format!("{v:.1} ml")),
+            self.predicted_volume_ml_flow,
             self.predicted_volume_ml,
             self.spill_ml,
             self.dribble_ml,

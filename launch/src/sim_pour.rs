@@ -8,6 +8,7 @@
 use crate::report::Summary;
 use crate::run_folder::{self, Series};
 use crate::supervisor::{binary_dir, describe, sibling, Cell};
+use crate::words::catalogue::{Catalogue, ContainerInfo};
 use anyhow::{anyhow, bail, Context, Result};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
@@ -219,10 +220,19 @@ pub fn run(p: &SimPour) -> std::result::Result<Summary, Failure> {
     })()
     .map_err(start_failed)?;
     check_with_sim(&bins.0, p).map_err(invalid)?;
+    // The container's volume curve, for the volume predicted by vision; a
+    // catalogue that cannot be read costs that figure, said in one line.
+    let container = match Catalogue::container_of(&bins.0, &p.container) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("pour: no volume curve for {}: {e}", p.container);
+            None
+        }
+    };
     if let Some(path) = &p.controller_config {
         check_controller_config(&bins.2, path).map_err(invalid)?;
     }
-    run_cell(p, started, &bins).map_err(start_failed)
+    run_cell(p, started, &bins, container.as_ref()).map_err(start_failed)
 }
 
 /// The pour itself, once the request is checked: an `Err` only when the
@@ -235,6 +245,7 @@ fn run_cell(
         std::path::PathBuf,
         std::path::PathBuf,
     ),
+    container: Option<&ContainerInfo>,
 ) -> Result<Summary> {
     shared_types::services::quiet_iceoryx2_log();
     let instance = Instance::new(&p.instance).map_err(|e| anyhow!("--instance: {e}"))?;
@@ -596,6 +607,9 @@ fn run_cell(
             .and_then(|r| r.volume_ml)
             .map(|v| round(volume_ml - v, 1)),
         predicted_volume_ml_flow: round(f64::from(status.model_poured_ml), 1),
+        predicted_volume_ml_vision: container
+            .filter(|_| vision_seen)
+            .map(|c| round(c.volume_ml_at(f64::from(status.liquid_level) * 100.0), 1)),
         run_dir: None,
     };
     if let Some(root) = &p.runs_dir {

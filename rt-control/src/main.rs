@@ -44,6 +44,11 @@ struct Args {
     /// 0 when it is valid, else 1 and one line naming the first bad key.
     #[arg(long)]
     check_config: bool,
+    /// Print the limits a request is held to (capacity level and margin,
+    /// the can's fill) as one JSON object, then exit: what `pour` tells
+    /// the operator before it asks for more than the controller gives.
+    #[arg(long)]
+    limits: bool,
 }
 
 fn main() -> ExitCode {
@@ -72,6 +77,15 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     if args.check_config {
+        return ExitCode::SUCCESS;
+    }
+    if args.limits {
+        let limits = serde_json::json!({
+            "capacity_level": config.capacity_level,
+            "capacity_margin": config.capacity_margin,
+            "can_fill_ml": config.can.fill_ml,
+        });
+        println!("{limits}");
         return ExitCode::SUCCESS;
     }
     let realtime = RealtimeRequest {
