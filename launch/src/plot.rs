@@ -14,6 +14,9 @@ use std::path::Path;
 const WIDTH_PX: u32 = 1200;
 const HEIGHT_PX: u32 = 700;
 
+/// One drawn curve: its name, colour, width (px) and value of a row.
+type Curve = (&'static str, RGBColor, u32, fn(&Row) -> f64);
+
 /// A stage is named on the plot when it spans at least this share of it.
 const STAGE_NAME_MIN_SHARE: f64 = 0.06;
 
@@ -117,7 +120,7 @@ fn draw(
         ))?
         .label(format!("target {target_pct} %"))
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], target));
-    let series: [(&str, RGBColor, u32, fn(&Row) -> f64); 3] = [
+    let series: [Curve; 3] = [
         ("foam top (vision)", RGBColor(161, 136, 127), 2, |r| {
             r.foam_pct_vision
         }),
