@@ -259,6 +259,7 @@ fn words_reply_completes_question_works() {
         ("some water", "200 ml", Volume("water", "cup", 200.0)),
         ("pour 60 of coke", "percent", Level("coke", "cup", 60.0)),
         ("pour 60 of coke", "ml", Volume("coke", "cup", 60.0)),
+        ("ml of water", "200", Volume("water", "cup", 200.0)),
         ("some soda", "sprite", Ask("How much sprite")),
         (
             "half a glass of pop",

@@ -71,17 +71,18 @@ impl Said {
     /// `earlier` (the request the question was about): "coke" answers
     /// "which drink?", "ml" answers "60 what?".
     pub fn completing(self, earlier: &Said) -> Said {
-        let amount = match (&self.amount, &earlier.amount) {
-            (Some(Amount::UnitOnly(unit)), Some(Amount::Bare(n))) => Some(with_unit(*n, *unit)),
-            (None, a) => a.clone(),
-            (a, _) => a.clone(),
-        };
-        let amount_words = match (&self.amount, &earlier.amount) {
-            (Some(Amount::UnitOnly(_)), Some(Amount::Bare(_))) => {
-                format!("{} {}", earlier.amount_words, self.amount_words)
-            }
-            (None, _) => earlier.amount_words.clone(),
-            _ => self.amount_words.clone(),
+        // "60" then "ml", or "ml" then "200": the number and its unit.
+        let (amount, amount_words) = match (&self.amount, &earlier.amount) {
+            (Some(Amount::UnitOnly(unit)), Some(Amount::Bare(n))) => (
+                Some(with_unit(*n, *unit)),
+                format!("{} {}", earlier.amount_words, self.amount_words),
+            ),
+            (Some(Amount::Bare(n)), Some(Amount::UnitOnly(unit))) => (
+                Some(with_unit(*n, *unit)),
+                format!("{} {}", self.amount_words, earlier.amount_words),
+            ),
+            (None, a) => (a.clone(), earlier.amount_words.clone()),
+            (a, _) => (a.clone(), self.amount_words.clone()),
         };
         Said {
             drink: match self.drink {
