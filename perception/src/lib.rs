@@ -9,13 +9,18 @@
 //! Never depends on `sim` or `rt-control`: it meets them only through
 //! shared memory.
 
+pub mod analyze;
+pub mod analyze_cmd;
 mod confidence;
 pub mod container;
 pub mod estimator;
 pub mod frame;
 pub mod frame_check;
+pub mod image_file;
 pub mod level;
 pub mod node;
+pub mod overlay;
+pub mod photo_truth;
 pub mod profile;
 mod root;
 

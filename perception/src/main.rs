@@ -1,5 +1,6 @@
 //! `perception`: reads camera frames from shared memory, publishes one
 //! LevelEstimate per frame. Started by `pour`; see `--help`.
+//! `perception analyze IMAGE...` measures still images instead.
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -22,10 +23,28 @@ struct Args {
     /// perception) publishes under its own name.
     #[arg(long, value_name = "NAME", default_value = shared_types::services::CAMERA_FRAMES)]
     camera_service: String,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Container and levels in still images (PNG, JPEG), no cell needed.
+    Analyze(perception::analyze_cmd::AnalyzeArgs),
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if let Some(Command::Analyze(analyze)) = &args.command {
+        return match perception::analyze_cmd::run(analyze, &mut std::io::stdout().lock()) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::FAILURE,
+            Err(e) => {
+                eprintln!("perception analyze: {e:#}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     match perception::node::run(&args.instance, &args.camera_service, args.focal_px) {
         Ok(perception::node::Ended::Stopped) => ExitCode::SUCCESS,
         Ok(perception::node::Ended::CameraLost) => {

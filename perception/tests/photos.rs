@@ -1,0 +1,108 @@
+//! `perception analyze` on the real photographs of `../shared/photos`
+//! (beside the workspace; not in the repository for their licences),
+//! against the levels read by eye in its `truth.json`. Skips in one line
+//! where the folder is absent (a fresh clone, CI).
+//!
+//! Tolerances, points of % of the container's height (the goals,
+//! where they are met; BENCHMARKS.md has the table):
+//! - the coloured drinks (`siv_*`: orange soda, cola, dark juice), no mask
+//!   and no reference: mean |error| <= 3, worst <= 6; the same with a
+//!   mask drawn from `vessel_box`;
+//! - all nine with that mask, clear water included: mean <= 3, worst <= 10;
+//! - without a mask the clear water is not held to a level (one of its
+//!   three is read far off), but any answer off by more than 6 points
+//!   must say it is unsure: confidence under 0.5 and a reason.
+
+use perception::analyze::LOW_CONFIDENCE;
+use perception::photo_truth::{measure_all, summary, Measured};
+use std::path::PathBuf;
+
+const COLOURED_MEAN_PCT: f32 = 3.0;
+const COLOURED_WORST_PCT: f32 = 6.0;
+const MASKED_MEAN_PCT: f32 = 3.0;
+const MASKED_WORST_PCT: f32 = 10.0;
+/// Off by more than this, an answer must carry low confidence.
+const UNSURE_BEYOND_PCT: f32 = 6.0;
+
+fn photos() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/photos");
+    if dir.join("truth.json").is_file() {
+        Some(dir)
+    } else {
+        println!("photos: {} not found, skipped", dir.display());
+        None
+    }
+}
+
+fn table(title: &str, measured: &[Measured]) {
+    println!("{title}");
+    for m in measured {
+        println!(
+            "  {:16} truth {:5.1} found {:>6} confidence {:.2} {}",
+            m.truth.file,
+            m.truth.level_pct,
+            m.analysis
+                .liquid_level_pct
+                .map_or("-".into(), |l| format!("{l:.1}")),
+            m.analysis.confidence,
+            m.analysis.reason.as_deref().unwrap_or("")
+        );
+    }
+}
+
+fn check_unsure_when_off(measured: &[Measured]) {
+    for m in measured {
+        let off = m.error_pct().map_or(f32::INFINITY, f32::abs);
+        if off > UNSURE_BEYOND_PCT {
+            assert!(
+                m.analysis.confidence < LOW_CONFIDENCE && m.analysis.reason.is_some(),
+                "{}: off by {off:.1} points with confidence {:.2} and no doubt said",
+                m.truth.file,
+                m.analysis.confidence
+            );
+        }
+    }
+}
+
+#[test]
+fn analyze_real_photos_levels_works() {
+    let Some(dir) = photos() else { return };
+    for with_mask in [false, true] {
+        let all = measure_all(&dir, with_mask).expect("the photos and truth.json read");
+        assert_eq!(all.len(), 9, "nine photos in truth.json");
+        table(if with_mask { "with mask" } else { "no mask" }, &all);
+        let coloured: Vec<Measured> = all
+            .iter()
+            .filter(|m| m.truth.file.starts_with("siv_"))
+            .cloned()
+            .collect();
+        let (mean, worst) = summary(&coloured);
+        println!("coloured drinks: mean {mean:.1}, worst {worst:.1}");
+        assert!(
+            mean <= COLOURED_MEAN_PCT && worst <= COLOURED_WORST_PCT,
+            "coloured drinks (mask {with_mask}): mean {mean:.1} (<= {COLOURED_MEAN_PCT}), worst {worst:.1} (<= {COLOURED_WORST_PCT})"
+        );
+        if with_mask {
+            let (mean, worst) = summary(&all);
+            println!("all nine with mask: mean {mean:.1}, worst {worst:.1}");
+            assert!(
+                mean <= MASKED_MEAN_PCT && worst <= MASKED_WORST_PCT,
+                "all nine with mask: mean {mean:.1} (<= {MASKED_MEAN_PCT}), worst {worst:.1} (<= {MASKED_WORST_PCT})"
+            );
+        }
+        check_unsure_when_off(&all);
+    }
+}
+
+#[test]
+fn analyze_background_crop_no_container_works() {
+    let Some(dir) = photos() else { return };
+    // The wall above the glass in a photo: real texture, no container.
+    let image = perception::image_file::read_image(&dir.join("siv_A-A.jpg")).expect("read");
+    let (w, rows) = (image.width, 60);
+    let crop = &image.pixels[..w * rows * 3];
+    let view = perception::Rgb8::new(w, rows, crop).expect("sized");
+    let a = perception::analyze::analyze(&view, None);
+    assert!(!a.container_present, "{a:?}");
+    assert!(a.reason.is_some());
+}
