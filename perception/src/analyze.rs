@@ -72,8 +72,11 @@ const WALL_LINE_SHARE: f32 = 0.06;
 /// its centre row).
 const WALL_NEAR_SHARE: f32 = 0.01;
 /// The walls' rows may break for this share of the height (a faint wall
-/// against a bright wall behind).
-const WALL_GAP_SHARE: f32 = 0.03;
+/// against a bright wall behind, a meniscus refracting it).
+const WALL_GAP_SHARE: f32 = 0.05;
+/// A strip beside a wall with silhouette on this share of it is not
+/// background (a shadow, a caustic, another object).
+const BESIDE_BUSY_SHARE: f32 = 0.25;
 /// The rim's ellipse is looked for up to this share of `W` above the rim.
 const RIM_ARC_SHARE: f32 = 0.4;
 /// The liquid is looked for down to this share of `W` below the walls'
@@ -535,14 +538,28 @@ fn find_vessel(silhouette: &Silhouette) -> Result<Vessel, &'static str> {
         return Err("no container: no pair of walls");
     };
     let near = (WALL_NEAR_SHARE * width).max(2.0);
-    let present = |line: WallLine, y: usize| {
+    // A wall stands before the background: a row whose strip beside the
+    // wall is silhouette too is a shadow or a caustic on the table.
+    let present = |line: WallLine, y: usize, outward: f32| {
         let x = line.x(y);
         let from = (x - near).max(0.0) as usize;
         let to = ((x + near) as usize + 1).min(w);
-        silhouette.any_in(y, from..to)
+        let beside = outward * BESIDE_FROM_SHARE * width..outward * BESIDE_TO_SHARE * width;
+        let (a, b) = if outward < 0.0 {
+            (x + beside.end, x + beside.start)
+        } else {
+            (x + beside.start, x + beside.end)
+        };
+        let strip = (a.clamp(0.0, w as f32) as usize)..(b.clamp(0.0, w as f32) as usize);
+        let busy = strip
+            .clone()
+            .filter(|&xx| silhouette.on[y * w + xx])
+            .count() as f32
+            >= BESIDE_BUSY_SHARE * strip.len().max(1) as f32;
+        silhouette.any_in(y, from..to) && !busy
     };
     let rows: Vec<bool> = (0..h)
-        .map(|y| present(left_line, y) || present(right_line, y))
+        .map(|y| present(left_line, y, -1.0) || present(right_line, y, 1.0))
         .collect();
     let gap = ((WALL_GAP_SHARE * h as f32) as usize).max(3);
     let Some((top, bottom)) = longest_run(&rows, gap) else {
@@ -676,10 +693,11 @@ fn vessel_of_mask(silhouette: &Silhouette, mask: &ContainerMask) -> Result<Vesse
         search_end: bottom.min(h - 1),
     };
     Ok(match find_vessel(&inside) {
+        // The walls as found, kept within the mask.
         Ok(v) => Vessel {
-            walls_bottom: v.walls_bottom.max(boxed.walls_bottom.min(v.search_end)),
-            body_end: boxed.body_end,
-            search_end: boxed.search_end,
+            walls_bottom: v.walls_bottom.min(last),
+            body_end: v.body_end.min(last),
+            search_end: v.search_end.min(last),
             ..v
         },
         Err(_) => boxed,
