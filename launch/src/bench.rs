@@ -82,6 +82,7 @@ pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, 
                     require_rt: false,
                     hog: false,
                     perception_bin: None,
+                    record: None,
                 };
                 let summary = sim_pour::run(&request).map_err(|f| f.error)?;
                 speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));

@@ -168,6 +168,10 @@ struct SimArgs {
     /// services); it gets `--instance NAME`.
     #[arg(long, value_name = "PATH")]
     perception: Option<std::path::PathBuf>,
+    /// Save every camera frame perception estimated, with its estimate,
+    /// into this folder (`perception --source dir:DIR` replays it).
+    #[arg(long, value_name = "DIR")]
+    record: Option<std::path::PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -271,6 +275,7 @@ fn sim(args: SimArgs) -> ExitCode {
         require_rt: args.require_rt,
         hog: args.hog,
         perception_bin: args.perception,
+        record: args.record,
     };
     // One JSON object per run, whatever happened; the operator's line on
     // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.

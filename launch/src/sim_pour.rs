@@ -54,6 +54,8 @@ pub struct SimPour {
     pub hog: bool,
     /// The perception executable (`None`: the one next to `pour`).
     pub perception_bin: Option<std::path::PathBuf>,
+    /// A folder perception saves its frames and estimates into.
+    pub record: Option<std::path::PathBuf>,
 }
 
 /// Why no pour could run: the outcome `--json` names, and the error.
@@ -249,7 +251,11 @@ fn run_cell(
     }
     // Perception measures with the focal length each frame reports, as a
     // RealSense reports its intrinsics; nothing else about the scene.
-    cell.spawn("perception", perception_bin, &common)?;
+    let mut perception_args = common.clone();
+    if let Some(dir) = &p.record {
+        perception_args.extend(["--record".to_string(), dir.display().to_string()]);
+    }
+    cell.spawn("perception", perception_bin, &perception_args)?;
 
     let phase = |what: &str| {
         if std::env::var_os("POUR_TRACE").is_some() {

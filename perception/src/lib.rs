@@ -21,8 +21,11 @@ pub mod level;
 pub mod node;
 pub mod overlay;
 pub mod photo_truth;
+pub mod pipeline;
 pub mod profile;
+pub mod record;
 mod root;
+pub mod source;
 
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;

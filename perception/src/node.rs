@@ -4,8 +4,10 @@
 //! cell's lockstep never waits on a frame perception chose to ignore.
 
 use crate::container::Intrinsics;
-use crate::{frame_check, Estimator, FrameCheck, Rgb8};
-use anyhow::{bail, Context, Result};
+use crate::pipeline::FramePipeline;
+use crate::record::Recorder;
+use crate::Rgb8;
+use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
 use shared_types::services::{quiet_iceoryx2_log, wait_wakeup, wake_sim, Woken};
 use shared_types::{Instance, SequenceCheck, Validate};
@@ -27,12 +29,21 @@ pub enum Ended {
     Stopped,
     /// No frame for [`CAMERA_LOST`] after frames had come.
     CameraLost,
+    /// A folder source played its last frame.
+    SourceEnded,
 }
 
 /// Runs until SIGTERM or SIGINT, reading frames from `camera_service`
 /// under the instance (`services::CAMERA_FRAMES` for pour-sim's camera).
 /// `focal_px` overrides the focal length the frames report.
-pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Result<Ended> {
+/// `record`, when given, is a folder every estimated frame is saved to
+/// (`record.rs`), for a folder replay.
+pub fn run(
+    instance: &str,
+    camera_service: &str,
+    focal_px: Option<f32>,
+    record: Option<&std::path::Path>,
+) -> Result<Ended> {
     quiet_iceoryx2_log();
     let instance = Instance::new(instance)?;
     let node = instance.node("perception")?;
@@ -49,8 +60,8 @@ pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Resul
         .listener_builder()
         .create()?;
     let wake_sim = instance.wake_sim(&node)?.notifier_builder().create()?;
-    let mut estimator = None::<Estimator>;
-    let mut frame_check = FrameCheck::new();
+    let mut pipeline = FramePipeline::new(focal_px);
+    let mut recorder = record.map(Recorder::create).transpose()?;
     let mut sequence = SequenceCheck::new();
     let mut refused = 0u64;
     let mut last_frame_at: Option<Instant> = None;
@@ -88,36 +99,15 @@ pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Resul
         let Some(image) = Rgb8::new(w, h, frame.pixels()) else {
             continue;
         };
-        let verdict = frame_check.check(&image);
-        if verdict.onset {
-            if let Some(line) = verdict.onset_line(frame.seq, frame.capture_time_ns) {
-                eprintln!("{line}");
-            }
-        }
-        let mut estimate = if let Some(fault) = verdict.fault {
-            // Nothing to measure in; the estimator keeps its reference for
-            // when the camera comes back.
-            frame_check::fault_estimate(fault, frame.seq, frame.capture_time_ns)
-        } else {
-            if estimator.is_none() {
-                let focal_px = focal_px.unwrap_or(frame.focal_px);
-                if focal_px <= 0.0 {
-                    bail!(
-                        "frame {} reports no focal length and none was given (--focal-px)",
-                        frame.seq
-                    );
-                }
-                estimator = Some(Estimator::new().with_intrinsics(Intrinsics {
-                    focal_px,
-                    cx_px: frame.cx_px,
-                    cy_px: frame.cy_px,
-                }));
-            }
-            let Some(estimator) = estimator.as_mut() else {
-                continue;
-            };
-            estimator.estimate(&image, frame.seq, frame.capture_time_ns)
+        let reported = Intrinsics {
+            focal_px: frame.focal_px,
+            cx_px: frame.cx_px,
+            cy_px: frame.cy_px,
         };
+        let mut estimate = pipeline.estimate(&image, frame.seq, frame.capture_time_ns, reported)?;
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.keep(&image, frame.seq, reported);
+        }
         drop(frame);
         estimate.processing_time_us =
             started.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;
@@ -127,5 +117,89 @@ pub fn run(instance: &str, camera_service: &str, focal_px: Option<f32>) -> Resul
         wake_sim
             .notify_with_custom_event_id(EventId::new(wake_sim::ESTIMATE))
             .context("waking pour-sim")?;
+        // Written after the estimate is out: the cell does not wait on it.
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.write(&estimate)?;
+        }
     }
+}
+
+/// Frame-captured to estimate-published latencies kept for the summary at
+/// the end, at most this many (an hour at 60 Hz; a fixed buffer, full is
+/// said rather than grown).
+const LATENCIES_KEPT: usize = 216_000;
+
+/// Runs frames from `source` (a folder, a camera) through the same
+/// pipeline and out on the same estimate service as [`run`], at `fps`
+/// frames a second when given (a folder), until the source ends or
+/// SIGTERM or SIGINT. Prints the frame-to-estimate latency at the end.
+pub fn run_source(
+    instance: &str,
+    source: &mut dyn crate::source::FrameSource,
+    what: &str,
+    fps: Option<f64>,
+    focal_px: Option<f32>,
+    record: Option<&std::path::Path>,
+) -> Result<Ended> {
+    quiet_iceoryx2_log();
+    let instance = Instance::new(instance)?;
+    let node = instance.node("perception")?;
+    let estimates = instance
+        .level_estimates(&node)?
+        .publisher_builder()
+        .create()?;
+    let mut pipeline = FramePipeline::new(focal_px);
+    let mut recorder = record.map(Recorder::create).transpose()?;
+    let period = fps.map(|f| Duration::from_secs_f64(1.0 / f));
+    let clock = Instant::now();
+    let mut latencies_ns: Vec<u64> = Vec::with_capacity(LATENCIES_KEPT);
+    let mut frames = 0u64;
+    let ended = loop {
+        if node.wait(Duration::ZERO).is_err() {
+            break Ended::Stopped;
+        }
+        if let Some(period) = period {
+            let due = period.mul_f64(frames as f64);
+            if let Some(wait) = due.checked_sub(clock.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let Some(frame) = source.next_frame().with_context(|| what.to_string())? else {
+            break Ended::SourceEnded;
+        };
+        // Captured: when the source hands the frame over.
+        let captured = clock.elapsed();
+        let capture_time_ns = captured.as_nanos().min(u128::from(u64::MAX)) as u64;
+        let image = frame.image.view();
+        let mut estimate =
+            pipeline.estimate(&image, frame.seq, capture_time_ns, frame.intrinsics)?;
+        estimate.processing_time_us = (clock.elapsed() - captured)
+            .as_micros()
+            .min(u128::from(u32::MAX)) as u32;
+        estimates
+            .send_copy(estimate)
+            .context("publishing an estimate")?;
+        if latencies_ns.len() < LATENCIES_KEPT {
+            latencies_ns.push((clock.elapsed() - captured).as_nanos() as u64);
+        }
+        frames += 1;
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.keep(&image, frame.seq, frame.intrinsics);
+            recorder.write(&estimate)?;
+        }
+    };
+    if !latencies_ns.is_empty() {
+        latencies_ns.sort_unstable();
+        let at = |q: f64| {
+            latencies_ns[((latencies_ns.len() - 1) as f64 * q).round() as usize] as f64 / 1e6
+        };
+        eprintln!(
+            "perception: {frames} frames from {what}; frame captured to estimate published p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms{}",
+            at(0.5),
+            at(0.99),
+            at(1.0),
+            if latencies_ns.len() == LATENCIES_KEPT { " (first frames only: buffer full)" } else { "" }
+        );
+    }
+    Ok(ended)
 }
