@@ -48,16 +48,14 @@ pub fn draw(image: &OwnedImage, analysis: &Analysis) -> OwnedImage {
         if let Some(s) = rows.surface_px {
             hline(&mut out, l, r, s as usize, thick, SURFACE);
             if let Some(level) = analysis.liquid_level_pct {
+                let label = format!("{level:.1}%");
                 let scale = (image.height / 120).max(1);
+                // Right-aligned inside the vessel, so that it stays in the
+                // image when the glass fills it.
+                let width = label.len() * 4 * scale;
+                let x = r.min(image.width).saturating_sub(width + scale);
                 let y = (s as usize).saturating_sub(6 * scale + thick);
-                text(
-                    &mut out,
-                    &format!("{level:.1}%"),
-                    r.saturating_sub(16 * scale),
-                    y,
-                    scale,
-                    SURFACE,
-                );
+                text(&mut out, &label, x, y, scale, SURFACE);
             }
         }
     }
@@ -119,4 +117,40 @@ pub fn write_png(image: &OwnedImage, path: &std::path::Path) -> Result<(), image
         image.height as u32,
         image::ExtendedColorType::Rgb8,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analyze::VesselRows;
+
+    #[test]
+    fn draw_at_image_edges_works() {
+        let image = OwnedImage {
+            width: 40,
+            height: 30,
+            pixels: vec![0; 40 * 30 * 3],
+        };
+        let analysis = Analysis {
+            container_present: true,
+            container_transparent: true,
+            container_box: Some([0, 0, 39, 29]),
+            liquid_level_pct: Some(55.5),
+            foam_top_pct: None,
+            confidence: 0.9,
+            reason: None,
+            rows: Some(VesselRows {
+                left_px: 0.0,
+                right_px: 45.0,
+                rim_px: 2.0,
+                surface_px: Some(15.0),
+                floor_px: 29.0,
+            }),
+        };
+        let out = draw(&image, &analysis);
+        let at = |x: usize, y: usize| &out.pixels[(y * 40 + x) * 3..(y * 40 + x) * 3 + 3];
+        assert_eq!(at(20, 15), &SURFACE[..]);
+        assert_eq!(at(20, 29), &FLOOR[..]);
+        assert_eq!(at(0, 10), &BOX[..]);
+    }
 }
