@@ -9,6 +9,8 @@
 //!   and no reference: mean |error| <= 3, worst <= 6; the same with a
 //!   mask drawn from `vessel_box`;
 //! - all nine, clear water included, no mask: mean <= 3, worst <= 10;
+//! - without a mask, every glass is found, transparent, its box within
+//!   0.8 intersection over union of `vessel_box`;
 //! - with the mask the clear water is not held to a level (its change is
 //!   at the noise's level: one of the three is read far off), but any
 //!   answer off by more than 6 points must say it is unsure: confidence
@@ -24,6 +26,19 @@ const ALL_MEAN_PCT: f32 = 3.0;
 const ALL_WORST_PCT: f32 = 10.0;
 /// Off by more than this, an answer must carry low confidence.
 const UNSURE_BEYOND_PCT: f32 = 6.0;
+/// The container found without a mask overlaps `vessel_box` by at least
+/// this intersection over union (measured 0.88-0.98: the thick bases'
+/// lower part, under a caustic, is not always in the box).
+const BOX_MIN_IOU: f32 = 0.8;
+
+/// Intersection over union of two `[x0, y0, x1, y1]` boxes.
+fn iou(a: [f32; 4], b: [f32; 4]) -> f32 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let area = |r: [f32; 4]| (r[2] - r[0]) * (r[3] - r[1]);
+    let inter = w * h;
+    inter / (area(a) + area(b) - inter)
+}
 
 fn photos() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/photos");
@@ -92,6 +107,22 @@ fn analyze_real_photos_levels_works() {
             );
         }
         check_unsure_when_off(&all);
+        for m in all.iter().filter(|_| !with_mask) {
+            let a = &m.analysis;
+            assert!(
+                a.container_present && a.container_transparent,
+                "{}: {a:?}",
+                m.truth.file
+            );
+            let found = a.container_box.expect("a box").map(|v| v as f32);
+            let truth = m.truth.vessel_box.map(|v| v as f32);
+            let overlap = iou(found, truth);
+            assert!(
+                overlap >= BOX_MIN_IOU,
+                "{}: box {found:?} against {truth:?}: IoU {overlap:.2} (>= {BOX_MIN_IOU})",
+                m.truth.file
+            );
+        }
     }
 }
 
