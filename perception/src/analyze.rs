@@ -129,6 +129,10 @@ const LIQUID_GAP_SHARE: f32 = 0.01;
 const CLEAR_CHANGE_SPREADS: f32 = 4.0;
 /// ... and at least this, summed RGB.
 const CLEAR_CHANGE_MIN_SUM: f32 = 12.0;
+/// A clear drink's change lasts this share of `H` ...
+const CLEAR_LASTS_SHARE: f32 = 0.04;
+/// ... on at least this share of those rows.
+const CLEAR_CHANGED_SHARE: f32 = 0.8;
 /// A clear glass's base refracts the background by this share of the
 /// way from the empty rows to the strongest change.
 const BASE_CHANGE_SHARE: f32 = 0.5;
@@ -860,7 +864,12 @@ fn measure(p: &Profiles, vessel: &Vessel) -> Result<Reading, &'static str> {
         let rim_half_minor = (vessel.rim_row - vessel.box_top) as f32;
         let flat = centre - sides <= FLAT_FLOOR_RISE_SHARE * rim_half_minor;
         let floor = if flat { sides } else { centre };
-        let apart = (left - right).abs() / height;
+        // The sides must agree only where they set the floor (a flat one).
+        let apart = if flat {
+            (left - right).abs() / height
+        } else {
+            0.0
+        };
         let confidence = (contrast / FULL_CONTRAST_SUM).min(1.0)
             * (1.0 - apart / FLOORS_APART_SHARE).clamp(0.0, 1.0);
         let reason = (confidence < LOW_CONFIDENCE).then_some(if apart > 0.5 * FLOORS_APART_SHARE {
@@ -892,12 +901,15 @@ fn measure(p: &Profiles, vessel: &Vessel) -> Result<Reading, &'static str> {
         .find(|&y| p.difference[y..y + stays].iter().all(|&d| d >= base_sum))
         .unwrap_or(vessel.walls_bottom);
     let change = empty_sum + (CLEAR_CHANGE_SPREADS * spread).max(CLEAR_CHANGE_MIN_SUM);
-    let surface = (empty.end..floor.saturating_sub(stays)).find(|&y| {
-        let changed = p.difference[y..y + stays]
+    // A clear drink's change is near the noise: it must last longer than
+    // a coloured one's, on most of its rows (a noise spike does not).
+    let lasts = ((CLEAR_LASTS_SHARE * height) as usize).max(stays);
+    let surface = (empty.end..floor.saturating_sub(lasts)).find(|&y| {
+        let changed = p.difference[y..y + lasts]
             .iter()
             .filter(|&&d| d >= change)
             .count();
-        p.difference[y] >= change && 3 * changed >= 2 * stays
+        p.difference[y] >= change && changed as f32 >= CLEAR_CHANGED_SHARE * lasts as f32
     });
     Ok(Reading {
         surface_px: surface.map(|s| s as f32 + 0.5),

@@ -3,18 +3,17 @@
 //! against the levels read by eye in its `truth.json`. Skips in one line
 //! where the folder is absent (a fresh clone, CI).
 //!
-//! Tolerances, points of % of the container's height (the goals,
-//! where they are met; BENCHMARKS.md has the table):
-//! - the coloured drinks (`siv_*`: orange soda, cola, dark juice), no mask
-//!   and no reference: mean |error| <= 3, worst <= 6; the same with a
-//!   mask drawn from `vessel_box`;
-//! - all nine, clear water included, no mask: mean <= 3, worst <= 10;
+//! Tolerances, points of % of the container's height (the goals;
+//! BENCHMARKS.md has the table):
+//! - all nine, no mask and no reference: mean |error| <= 3, worst <= 6;
+//!   the same with a mask drawn from `vessel_box`;
+//! - the coloured drinks (`siv_*`: orange soda, cola, dark juice) alone
+//!   the same (the clear water is the fragile part: its change is near
+//!   the noise);
 //! - without a mask, every glass is found, transparent, its box within
 //!   0.8 intersection over union of `vessel_box`;
-//! - with the mask the clear water is not held to a level (its change is
-//!   at the noise's level: one of the three is read far off), but any
-//!   answer off by more than 6 points must say it is unsure: confidence
-//!   under 0.5 and a reason.
+//! - any answer off by more than 6 points must say it is unsure:
+//!   confidence under 0.5 and a reason.
 
 use perception::analyze::LOW_CONFIDENCE;
 use perception::photo_truth::{measure_all, summary, Measured};
@@ -23,7 +22,7 @@ use std::path::PathBuf;
 const COLOURED_MEAN_PCT: f32 = 3.0;
 const COLOURED_WORST_PCT: f32 = 6.0;
 const ALL_MEAN_PCT: f32 = 3.0;
-const ALL_WORST_PCT: f32 = 10.0;
+const ALL_WORST_PCT: f32 = 6.0;
 /// Off by more than this, an answer must carry low confidence.
 const UNSURE_BEYOND_PCT: f32 = 6.0;
 /// The container found without a mask overlaps `vessel_box` by at least
@@ -100,12 +99,10 @@ fn analyze_real_photos_levels_works() {
         );
         let (mean, worst) = summary(&all);
         println!("all nine: mean {mean:.1}, worst {worst:.1}");
-        if !with_mask {
-            assert!(
-                mean <= ALL_MEAN_PCT && worst <= ALL_WORST_PCT,
-                "all nine, no mask: mean {mean:.1} (<= {ALL_MEAN_PCT}), worst {worst:.1} (<= {ALL_WORST_PCT})"
-            );
-        }
+        assert!(
+            mean <= ALL_MEAN_PCT && worst <= ALL_WORST_PCT,
+            "all nine (mask {with_mask}): mean {mean:.1} (<= {ALL_MEAN_PCT}), worst {worst:.1} (<= {ALL_WORST_PCT})"
+        );
         check_unsure_when_off(&all);
         for m in all.iter().filter(|_| !with_mask) {
             let a = &m.analysis;
