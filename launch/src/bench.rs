@@ -86,6 +86,7 @@ pub fn request(
         perception_bin: None,
         controller_config: None,
         runs_dir: None,
+        record: None,
     }
 }
 

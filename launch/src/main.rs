@@ -258,6 +258,10 @@ struct CellArgs {
     /// Keep no run folder.
     #[arg(long, conflicts_with = "runs_dir")]
     no_run_folder: bool,
+    /// Save every camera frame perception estimated, with its estimate,
+    /// into this folder (`perception --source dir:DIR` replays it).
+    #[arg(long, value_name = "DIR")]
+    record: Option<std::path::PathBuf>,
 }
 
 impl CellArgs {
@@ -296,6 +300,7 @@ impl CellArgs {
                     }
                 }
             },
+            record: self.record,
         }
     }
 }

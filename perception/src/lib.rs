@@ -9,15 +9,23 @@
 //! Never depends on `sim` or `rt-control`: it meets them only through
 //! shared memory.
 
+pub mod analyze;
+pub mod analyze_cmd;
 mod confidence;
 pub mod container;
 pub mod estimator;
 pub mod frame;
 pub mod frame_check;
+pub mod image_file;
 pub mod level;
 pub mod node;
+pub mod overlay;
+pub mod photo_truth;
+pub mod pipeline;
 pub mod profile;
+pub mod record;
 mod root;
+pub mod source;
 
 pub use container::{find_container, find_walls, ContainerView, Intrinsics};
 pub use estimator::Estimator;
