@@ -525,7 +525,7 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
 
 /// Waits until the controller of `instance` is pouring and perception's
 /// level is at [`INJECT_AT_LEVEL`]; returns the robot time then, ns.
-fn wait_mid_pour(instance: &str, within: Duration) -> Result<u64, String> {
+pub fn wait_mid_pour(instance: &str, within: Duration) -> Result<u64, String> {
     shared_types::services::quiet_iceoryx2_log();
     let instance = Instance::new(instance).map_err(|e| e.to_string())?;
     let node = instance.node("fault-injector").map_err(|e| e.to_string())?;

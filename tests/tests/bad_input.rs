@@ -151,13 +151,12 @@ fn perception_killed_mid_pour_fails_safely() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("pour");
-    let started = Instant::now();
-    let mut children = Vec::new();
-    while started.elapsed() < Duration::from_secs(20) && children.len() < 3 {
-        std::thread::sleep(Duration::from_millis(50));
-        children = children_of(first.id());
+    // Mid-pour by the controller's own status, not after a guessed wall
+    // time: on a loaded machine the cell may not have reported yet.
+    if let Err(e) = tests::faults::wait_mid_pour(&name, Duration::from_secs(60)) {
+        panic!("{e}");
     }
-    std::thread::sleep(Duration::from_millis(800));
+    let children = children_of(first.id());
     let perception = children.iter().copied().find(|pid| {
         // The program, not its arguments (the instance name says perception too).
         std::fs::read_to_string(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {
