@@ -151,12 +151,19 @@ fn perception_killed_mid_pour_fails_safely() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("pour");
-    // Mid-pour by the controller's own status, not after a guessed wall
-    // time: on a loaded machine the cell may not have reported yet.
+    // The launcher refuses to start beside another node of its instance:
+    // the cell first (pour-sim is started last), then mid-pour by the
+    // controller's own status, not after a guessed wall time (on a loaded
+    // machine the cell may not have reported yet).
+    let started = Instant::now();
+    let mut children = Vec::new();
+    while started.elapsed() < Duration::from_secs(20) && children.len() < 3 {
+        std::thread::sleep(Duration::from_millis(50));
+        children = children_of(first.id());
+    }
     if let Err(e) = tests::faults::wait_mid_pour(&name, Duration::from_secs(60)) {
         panic!("{e}");
     }
-    let children = children_of(first.id());
     let perception = children.iter().copied().find(|pid| {
         // The program, not its arguments (the instance name says perception too).
         std::fs::read_to_string(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {

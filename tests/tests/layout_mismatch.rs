@@ -40,7 +40,10 @@ fn layout_mismatch_opening_a_service_fails() {
     let cell = Instance::new(&name).expect("instance");
     let node = cell.node("perception").expect("node");
     let _current = cell.level_estimates(&node).expect("the current layout");
-    let old = NodeBuilder::new().create::<ipc::Service>().expect("node");
+    // The old build's node, from the cell's own iceoryx2 config (a node on
+    // iceoryx2's default config would not see the cell's services, and
+    // would take the process-wide config from the other test).
+    let old = cell.node("old-build").expect("node");
     let Err(err) = old_estimates(&old, &name) else {
         panic!("an old layout must be refused");
     };
@@ -53,7 +56,10 @@ fn layout_mismatch_opening_a_service_fails() {
 fn layout_mismatch_refuses_the_process_at_start_fails() {
     shared_types::services::quiet_iceoryx2_log();
     let name = instance("layout-first");
-    let old = NodeBuilder::new().create::<ipc::Service>().expect("node");
+    let old = Instance::new(&name)
+        .expect("instance")
+        .node("old-build")
+        .expect("node");
     let _service = old_estimates(&old, &name).expect("the old layout creates the service");
     let mut perception = Command::new(bin("perception"))
         .args(["--instance", &name])
