@@ -475,16 +475,7 @@ fn sim(args: SimArgs) -> ExitCode {
             let line = format!("{:#}", failure.error);
             eprintln!("pour: {line}");
             if json {
-                print_json(&launch::report::FailedRun {
-                    drink: request.drink.clone(),
-                    container: request.container.clone(),
-                    target_pct: request.target_pct,
-                    seed: request.seed,
-                    realtime: request.realtime,
-                    outcome: failure.outcome.to_string(),
-                    error: line,
-                    fault: "none".to_string(),
-                });
+                print_json(&failure.failed_run(&request, line));
             }
             ExitCode::from(2)
         }

@@ -73,6 +73,23 @@ pub struct Failure {
     pub error: anyhow::Error,
 }
 
+impl Failure {
+    /// The `--json` object for `request` when no pour could run, with the
+    /// operator's one `line`.
+    pub fn failed_run(&self, request: &SimPour, line: String) -> crate::report::FailedRun {
+        crate::report::FailedRun {
+            drink: request.drink.clone(),
+            container: request.container.clone(),
+            target_pct: request.target_pct,
+            seed: request.seed,
+            realtime: request.realtime,
+            outcome: self.outcome.to_string(),
+            error: line,
+            fault: "none".to_string(),
+        }
+    }
+}
+
 /// How long the children get to connect to each other, wall time.
 const STARTUP: Duration = Duration::from_secs(30);
 /// After Ctrl-C, how long (wall) the can gets to come upright.
@@ -103,12 +120,6 @@ pub fn check_request(p: &SimPour) -> Result<()> {
     }
     for name in [&p.drink, &p.container] {
         FixedName::new(name).ok_or_else(|| anyhow!("name '{name}' is too long"))?;
-    }
-    if let Some(path) = &p.controller_config {
-        // rt-control checks the keys and ranges; a missing file is the
-        // operator's typo, said before anything starts.
-        std::fs::metadata(path)
-            .map_err(|e| anyhow!("--controller-config {}: {e}", path.display()))?;
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
 //! not pass can go again.
 
 use crate::llm::LlmInterpreter;
-use crate::report::{FailedRun, Summary};
+use crate::report::Summary;
 use crate::sim_pour::{self, SimPour};
 use crate::words::{self, Catalogue, Defaults, Interpretation, InterpretationReport, Question};
 use serde::Serialize;
@@ -200,16 +200,7 @@ fn run_pour(text: &str, report: InterpretationReport, request: SimPour, json: bo
             let line = format!("{:#}", failure.error);
             eprintln!("pour: {line}");
             if json {
-                let failed = FailedRun {
-                    drink: request.drink.clone(),
-                    container: request.container.clone(),
-                    target_pct: request.target_pct,
-                    seed: request.seed,
-                    realtime: request.realtime,
-                    outcome: failure.outcome.to_string(),
-                    error: line,
-                    fault: "none".to_string(),
-                };
+                let failed = failure.failed_run(&request, line);
                 print_json(&WithWords {
                     run: &failed,
                     request_text: text,

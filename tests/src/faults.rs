@@ -110,6 +110,17 @@ pub fn cases() -> Vec<Case> {
         target_pct: 60.0,
         args: &[],
     };
+    // The world ends the pour by itself; the line names the outcome.
+    let scene = |name, outcome, target_pct, args| Case {
+        name,
+        injection: Injection::Scene { at_ms: None },
+        realtime: false,
+        outcome,
+        fault: "none",
+        line_names: outcome,
+        target_pct,
+        args,
+    };
     vec![
         signal(
             "perception SIGKILL",
@@ -257,26 +268,18 @@ pub fn cases() -> Vec<Case> {
             target_pct: 60.0,
             args: &["--scenario", "cup-removed"],
         },
-        Case {
-            name: "can runs empty",
-            injection: Injection::Scene { at_ms: None },
-            realtime: false,
-            outcome: "can_empty",
-            fault: "none",
-            line_names: "can_empty",
-            target_pct: 60.0,
-            args: &["--scenario", "can-nearly-empty"],
-        },
-        Case {
-            name: "target beyond the container (100 %)",
-            injection: Injection::Scene { at_ms: None },
-            realtime: false,
-            outcome: "container_full",
-            fault: "none",
-            line_names: "container_full",
-            target_pct: 100.0,
-            args: &[],
-        },
+        scene(
+            "can runs empty",
+            "can_empty",
+            60.0,
+            &["--scenario", "can-nearly-empty"],
+        ),
+        scene(
+            "target beyond the container (100 %)",
+            "container_full",
+            100.0,
+            &[],
+        ),
         Case {
             name: "foam that never settles (5 s hold)",
             injection: Injection::RogueAsPerception("foam-stuck"),
@@ -399,38 +402,16 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
                     .map_err(|e| format!("starting the rogue: {e}"))?,
             );
         }
-        Injection::Restart => {
-            let at = match wait_mid_pour(instance, Duration::from_secs(60)) {
-                Ok(at) => at,
-                Err(e) => {
-                    let output = child.wait_with_output().map_err(|e| e.to_string())?;
-                    return Err(format!(
-                        "{e}; pour said: {}",
-                        String::from_utf8_lossy(&output.stderr).trim()
-                    ));
-                }
+        Injection::Signal { .. } | Injection::Restart => {
+            // A restart is a hung perception (SIGSTOP) and a new one.
+            let (process, signal, then_cont_ms) = match case.injection {
+                Injection::Signal {
+                    process,
+                    signal,
+                    then_cont_ms,
+                } => (process, signal, then_cont_ms),
+                _ => ("perception", libc::SIGSTOP, None),
             };
-            let stuck = child_named(pid, "perception")
-                .ok_or_else(|| format!("no perception under pour (pid {pid})"))?;
-            // SAFETY: kill(2) on a pid just read from /proc; no memory effects.
-            unsafe {
-                libc::kill(stuck as libc::pid_t, libc::SIGSTOP);
-            }
-            injected_ns = Some(at);
-            intruder = Some(
-                Command::new(bin("perception"))
-                    .args(["--instance", instance])
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::null())
-                    .spawn()
-                    .map_err(|e| format!("starting the new perception: {e}"))?,
-            );
-        }
-        Injection::Signal {
-            process,
-            signal,
-            then_cont_ms,
-        } => {
             let at = match wait_mid_pour(instance, Duration::from_secs(60)) {
                 Ok(at) => at,
                 Err(e) => {
@@ -447,8 +428,19 @@ pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
             unsafe {
                 libc::kill(target as libc::pid_t, signal);
             }
-            signalled_at = Some(Instant::now());
             injected_ns = Some(at);
+            if case.injection == Injection::Restart {
+                intruder = Some(
+                    Command::new(bin("perception"))
+                        .args(["--instance", instance])
+                        .stdout(Stdio::null())
+                        .stderr(Stdio::null())
+                        .spawn()
+                        .map_err(|e| format!("starting the new perception: {e}"))?,
+                );
+            } else {
+                signalled_at = Some(Instant::now());
+            }
             if let Some(ms) = then_cont_ms {
                 std::thread::sleep(Duration::from_millis(ms));
                 // SAFETY: as above.
