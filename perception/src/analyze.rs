@@ -189,8 +189,8 @@ impl ContainerMask {
     }
 }
 
-/// What was found in one image.
-#[derive(Debug, Clone, PartialEq)]
+/// What was found in one image (`Default`: nothing, with no confidence).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Analysis {
     pub container_present: bool,
     pub container_transparent: bool,

@@ -88,17 +88,7 @@ pub fn run(args: &AnalyzeArgs, out: &mut impl Write) -> anyhow::Result<bool> {
             }
             Err(why) => {
                 all_read = false;
-                let nothing = Analysis {
-                    container_present: false,
-                    container_transparent: false,
-                    container_box: None,
-                    liquid_level_pct: None,
-                    foam_top_pct: None,
-                    confidence: 0.0,
-                    reason: None,
-                    rows: None,
-                };
-                print(out, args.json, &name, &nothing, Some(why))?;
+                print(out, args.json, &name, &Analysis::default(), Some(why))?;
             }
         }
     }

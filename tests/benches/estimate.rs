@@ -125,7 +125,7 @@ fn main() {
                 std::hint::black_box(estimate).expect("a focal length");
                 seq += 1;
             };
-            let empty = scene(&drink, 0.0, 0.0, None);
+            let empty = Scene::of_drink(&drink, 0.0, 0.0, None);
             for _ in 0..REFERENCE_FRAMES {
                 run(&empty, &mut renderer, &mut us);
             }
@@ -145,7 +145,7 @@ fn main() {
                         width_m: 0.004,
                     });
                     run(
-                        &scene(&drink, liquid_m, foam_m, stream),
+                        &Scene::of_drink(&drink, liquid_m, foam_m, stream),
                         &mut renderer,
                         &mut us,
                     );
@@ -184,18 +184,5 @@ fn main() {
             us.len(),
             cells(&us)
         );
-    }
-}
-
-fn scene(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> Scene {
-    Scene {
-        container_present: true,
-        liquid_top_m: liquid_m,
-        foam_top_m: foam_m,
-        liquid_rgb: drink.colour,
-        translucency: drink.translucency,
-        foam_rgb: drink.foam_colour,
-        stream,
-        exposure_gain: 1.0,
     }
 }

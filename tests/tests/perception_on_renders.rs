@@ -26,19 +26,6 @@ fn cup() -> ContainerLook {
     look("cup")
 }
 
-fn scene(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> Scene {
-    Scene {
-        container_present: true,
-        liquid_top_m: liquid_m,
-        foam_top_m: foam_m,
-        liquid_rgb: drink.colour,
-        translucency: drink.translucency,
-        foam_rgb: drink.foam_colour,
-        stream,
-        exposure_gain: 1.0,
-    }
-}
-
 /// A stream from the can's lip, 15 cm up and 1 cm to the side, down to
 /// `top_m`, on every other level `k`.
 fn stream_on_odd(k: u64, top_m: f64) -> Option<Stream> {
@@ -78,7 +65,7 @@ fn sweep_in(
     let mut estimator = Estimator::new();
     let (w, h) = renderer.size();
     for seq in 0..6 {
-        renderer.render(&scene(drink, 0.0, 0.0, None), &mut frame);
+        renderer.render(&Scene::of_drink(drink, 0.0, 0.0, None), &mut frame);
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
     }
     let mut worst = Worst::default();
@@ -86,7 +73,7 @@ fn sweep_in(
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let scene = scene(drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
+        let scene = Scene::of_drink(drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);
@@ -203,7 +190,7 @@ fn perception_diagnose_container() {
             let drink = Drink::load("coke").unwrap();
             let mut estimator = Estimator::new();
             for seq in 0..6 {
-                renderer.render(&scene(&drink, 0.0, 0.0, None), &mut frame);
+                renderer.render(&Scene::of_drink(&drink, 0.0, 0.0, None), &mut frame);
                 estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0);
             }
             let p = camera.pose.position_m;
@@ -282,7 +269,7 @@ fn perception_diagnose_levels() {
     let mut sum = vec![0u32; renderer.frame_bytes()];
     // As the estimator does it: the first four of six empty frames.
     for seq in 0..6 {
-        renderer.render(&scene(&drink, 0.0, 0.0, None), &mut reference);
+        renderer.render(&Scene::of_drink(&drink, 0.0, 0.0, None), &mut reference);
         if seq < 4 {
             for (s, &p) in sum.iter_mut().zip(&reference) {
                 *s += u32::from(p);
@@ -312,7 +299,7 @@ fn perception_diagnose_levels() {
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let scene = scene(&drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
+        let scene = Scene::of_drink(&drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let levels = perception::measure_levels(
@@ -393,7 +380,7 @@ fn perception_keeps_reference_over_a_missed_frame_works() {
         estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), seq, 0)
     };
     let level_m = 0.5 * look.container().inner_height_m();
-    let filled = scene(&drink, level_m, level_m, None);
+    let filled = Scene::of_drink(&drink, level_m, level_m, None);
     let gone = Scene {
         container_present: false,
         ..filled
@@ -402,7 +389,7 @@ fn perception_keeps_reference_over_a_missed_frame_works() {
         show(
             &mut renderer,
             &mut estimator,
-            &scene(&drink, 0.0, 0.0, None),
+            &Scene::of_drink(&drink, 0.0, 0.0, None),
         );
     }
     assert!(show(&mut renderer, &mut estimator, &filled).level_valid());
@@ -449,7 +436,7 @@ fn frame_check_passes_working_camera_works() {
                     for k in 0..8u64 {
                         let liquid_m = height_m * 0.12 * k as f64;
                         let mut scene =
-                            scene(&drink, liquid_m, liquid_m, stream_on_odd(k, liquid_m));
+                            Scene::of_drink(&drink, liquid_m, liquid_m, stream_on_odd(k, liquid_m));
                         scene.container_present = look.is_some();
                         renderer.render(&scene, &mut frame);
                         let v = check.check(&Rgb8::new(w, h, &frame).unwrap());

@@ -4,6 +4,7 @@
 //! [`Scene`], from the [`World`] by [`scene_of`]).
 
 use crate::container::Container;
+use crate::drink::Drink;
 use crate::world::World;
 
 /// Path length through liquid at which `Scene::translucency` is given, m.
@@ -80,6 +81,23 @@ pub struct Scene {
     /// Extra gain on the whole frame (1 = none), on top of the camera's
     /// own exposure and its drift.
     pub exposure_gain: f64,
+}
+
+impl Scene {
+    /// A still of `drink` in the container, its liquid and foam tops at
+    /// the given heights, at unit gain: the test and bench frames.
+    pub fn of_drink(drink: &Drink, liquid_m: f64, foam_m: f64, stream: Option<Stream>) -> Scene {
+        Scene {
+            container_present: true,
+            liquid_top_m: liquid_m,
+            foam_top_m: foam_m,
+            liquid_rgb: drink.colour,
+            translucency: drink.translucency,
+            foam_rgb: drink.foam_colour,
+            stream,
+            exposure_gain: 1.0,
+        }
+    }
 }
 
 /// The scene the camera sees now.
