@@ -87,6 +87,9 @@ pub fn request(
         controller_config: None,
         runs_dir: None,
         record: None,
+        hold_tilt_deg: None,
+        scale_readings: 1,
+        calibration: sim_pour::CalibrationChoice::Saved,
     }
 }
 

@@ -241,8 +241,12 @@ pub struct Row {
     /// Final level by the scale, mean and sigma, % of the height.
     pub final_pct: f64,
     pub sigma_pct: f64,
-    /// The predicted volume (the report's best predictor), mean, ml.
+    /// The volume predicted by vision through the container's curve, mean
+    /// over the trials in which vision saw a level, ml (0 when none did).
     pub predicted_ml: f64,
+    /// The trials `predicted_ml` is the mean of: a trial with no level by
+    /// vision has no prediction, and none is put in its place.
+    pub predicted_trials: usize,
     /// The scale's volume, mean and sigma, ml.
     pub weighed_ml: f64,
     pub sigma_ml: f64,
@@ -261,6 +265,9 @@ pub struct Row {
     pub volume_error_vision: ErrorStats,
     pub volume_error_flow: ErrorStats,
     pub volume_error_cylinder: ErrorStats,
+    /// ... and the paper's empirical model (`pour calibrate`) at the
+    /// largest tilt, in the trials that had a calibration.
+    pub volume_error_calibrated: ErrorStats,
     pub seeds: Vec<u64>,
 }
 
@@ -287,13 +294,6 @@ impl ErrorStats {
             n: errors.len(),
         }
     }
-}
-
-/// The predicted volume a row reports: by vision and the container's
-/// volume curve where the report has it, else the can model's outflow.
-fn predicted_ml(s: &Summary) -> f64 {
-    s.predicted_volume_ml_vision
-        .unwrap_or(s.predicted_volume_ml_flow)
 }
 
 fn mean_sd(values: &[f64]) -> (f64, f64) {
@@ -328,7 +328,10 @@ pub fn run(
         }
         let finals: Vec<f64> = runs.iter().map(|s| s.final_level_pct_scale).collect();
         let volumes: Vec<f64> = runs.iter().map(|s| s.volume_ml_scale).collect();
-        let predicted: Vec<f64> = runs.iter().map(predicted_ml).collect();
+        let predicted: Vec<f64> = runs
+            .iter()
+            .filter_map(|s| s.predicted_volume_ml_vision)
+            .collect();
         let times: Vec<f64> = runs.iter().map(|s| s.pour_time_s).collect();
         let error_of = |predicted: &dyn Fn(&Summary) -> Option<f64>| {
             let errors: Vec<f64> = runs
@@ -346,6 +349,7 @@ pub fn run(
             final_pct,
             sigma_pct,
             predicted_ml: mean_sd(&predicted).0,
+            predicted_trials: predicted.len(),
             weighed_ml,
             sigma_ml,
             time_s: mean_sd(&times).0,
@@ -359,6 +363,7 @@ pub fn run(
             volume_error_vision: error_of(&|s| s.predicted_volume_ml_vision),
             volume_error_flow: error_of(&|s| Some(s.predicted_volume_ml_flow)),
             volume_error_cylinder: error_of(&|s| Some(s.predicted_volume_ml)),
+            volume_error_calibrated: error_of(&|s| s.predicted_volume_ml_calibrated),
             seeds,
         });
     }
@@ -369,8 +374,8 @@ pub fn run(
 /// per row: mean, sigma and worst for each.
 pub fn predictors_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst | calibration at max tilt mean | sigma | worst |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let cells = |e: &ErrorStats| {
         if e.n == 0 {
@@ -381,7 +386,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
     };
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.0} | {} | {} | {} | {} |\n",
             r.paper.drink,
             r.paper.container,
             r.paper.camera,
@@ -389,6 +394,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
             cells(&r.volume_error_vision),
             cells(&r.volume_error_flow),
             cells(&r.volume_error_cylinder),
+            cells(&r.volume_error_calibrated),
         ));
     }
     let all = |pick: fn(&Row) -> &ErrorStats| {
@@ -406,10 +412,11 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
         format!("mean {mean:+.1} ml, worst {worst:+.1} ml over {n} trials")
     };
     out.push_str(&format!(
-        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}.\n",
+        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}; calibration at max tilt {}.\n",
         all(|r| &r.volume_error_vision),
         all(|r| &r.volume_error_flow),
         all(|r| &r.volume_error_cylinder),
+        all(|r| &r.volume_error_calibrated),
     ));
     out
 }
@@ -431,8 +438,14 @@ pub fn markdown(rows: &[Row]) -> String {
             ));
         }
         let p = &r.paper;
+        // A mean over fewer trials than the row ran says so.
+        let predicted = match r.predicted_trials {
+            0 => "-".to_string(),
+            n if n == r.trials => format!("{:.1}", r.predicted_ml),
+            n => format!("{:.1} ({n} of {})", r.predicted_ml, r.trials),
+        };
         out.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.1} \
+            "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {} | {:.1} | {:.2} | {:.1} \
              | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} | {:.1} \
              | {}/{} | {:.1} | {:.2} | {} | {:.2} |\n",
             p.drink,
@@ -441,7 +454,7 @@ pub fn markdown(rows: &[Row]) -> String {
             p.target_pct,
             r.final_pct,
             r.sigma_pct,
-            r.predicted_ml,
+            predicted,
             r.weighed_ml,
             r.sigma_ml,
             r.time_s,

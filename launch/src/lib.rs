@@ -13,6 +13,8 @@
 pub mod bench;
 pub mod bench_ipc;
 pub mod bench_rt;
+pub mod calibrate;
+pub mod calibration;
 pub mod experiments;
 pub mod llm;
 pub mod plot;

@@ -75,6 +75,45 @@ enum Command {
     /// paper's columns beside its numbers, plus spill, dribble, overflow
     /// and the worst trial.
     Experiments(ExperimentsArgs),
+    /// The paper's volume calibration: for each tilt a full can is held
+    /// there until the outflow stops, the head settles, the scale is read
+    /// (three times, 1 s apart); a cubic in the tilt is fitted, shown with
+    /// its residuals and saved where `pour sim` uses it (the report's
+    /// `predicted_volume_ml_calibrated`). In pour-sim, or with --typed the
+    /// operator types the readings of a real scale.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CalibrateArgs {
+    /// Drink in the can.
+    #[arg(long, default_value = "coke")]
+    drink: String,
+    /// Container the steps pour into: it must hold a whole can below the
+    /// controller's capacity limit (the bowl does, the cup does not).
+    #[arg(long, default_value = "bowl")]
+    container: String,
+    /// Tilts, degrees from vertical, comma separated (the paper's 50 to
+    /// 100 in 5-degree steps); at least four distinct.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "50,55,60,65,70,75,80,85,90,95,100"
+    )]
+    angles_deg: Vec<f64>,
+    /// Scale readings a step, 1 s apart.
+    #[arg(long, default_value_t = 3)]
+    readings: usize,
+    /// The operator types each reading (grams, or ml with "ml") on the
+    /// terminal or a pipe, instead of the scale service.
+    #[arg(long)]
+    typed: bool,
+    /// Where to save it; default: $POUR_CALIBRATION_DIR/DRINK.toml, else
+    /// ~/.local/share/pour/calibration/DRINK.toml, where pour sim looks.
+    #[arg(long, value_name = "PATH")]
+    out: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    cell: CellArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -262,6 +301,14 @@ struct CellArgs {
     /// into this folder (`perception --source dir:DIR` replays it).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
+    /// The volume calibration the report predicts with (a file from `pour
+    /// calibrate`); default: the drink's saved one, if any, in
+    /// $POUR_CALIBRATION_DIR, else ~/.local/share/pour/calibration.
+    #[arg(long, value_name = "PATH")]
+    calibration: Option<std::path::PathBuf>,
+    /// Use no volume calibration.
+    #[arg(long, conflicts_with = "calibration")]
+    no_calibration: bool,
 }
 
 impl CellArgs {
@@ -301,6 +348,13 @@ impl CellArgs {
                 }
             },
             record: self.record,
+            hold_tilt_deg: None,
+            scale_readings: 1,
+            calibration: match (self.calibration, self.no_calibration) {
+                (_, true) => sim_pour::CalibrationChoice::Off,
+                (Some(path), false) => sim_pour::CalibrationChoice::File(path),
+                (None, false) => sim_pour::CalibrationChoice::Saved,
+            },
         }
     }
 }
@@ -325,7 +379,45 @@ fn main() -> ExitCode {
         Command::Bench(BenchCommand::Rt(args)) => bench_rt(args),
         Command::Bench(BenchCommand::Hog) => launch::bench_rt::hog(),
         Command::Experiments(args) => experiments(args),
+        Command::Calibrate(args) => calibrate(args),
     }
+}
+
+fn calibrate(args: CalibrateArgs) -> ExitCode {
+    let json = args.cell.json;
+    let out = match args
+        .out
+        .map_or_else(|| launch::calibration::default_path(&args.drink), Ok)
+    {
+        Ok(path) => path,
+        Err(e) => {
+            eprintln!("pour: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let protocol = launch::calibrate::Protocol {
+        cell: args.cell.sim_pour(args.drink, args.container, 50.0),
+        angles_deg: args.angles_deg,
+        readings: args.readings,
+        typed: args.typed,
+        out,
+    };
+    let report = launch::calibrate::run(&protocol, &mut std::io::stdin().lock(), !json);
+    if json {
+        if !print_json(&report) {
+            return ExitCode::FAILURE;
+        }
+    } else if let Some(c) = &report.calibration {
+        println!("{}", c.text());
+    }
+    match (&report.error, &report.file) {
+        (Some(e), _) => eprintln!("pour: {e}"),
+        (None, Some(file)) if !json => {
+            println!("saved to {file}; pour sim uses it for {}", report.drink)
+        }
+        _ => {}
+    }
+    ExitCode::from(report.exit_status())
 }
 
 fn experiments(args: ExperimentsArgs) -> ExitCode {

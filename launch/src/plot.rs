@@ -28,6 +28,7 @@ fn stage_colour(stage: Stage) -> Option<RGBColor> {
     match stage {
         Stage::InitialPour => Some(RGBColor(255, 224, 178)),
         Stage::Pouring => Some(RGBColor(200, 230, 201)),
+        Stage::CalibrationHold => Some(RGBColor(178, 223, 219)),
         Stage::HoldForFoam => Some(RGBColor(255, 249, 196)),
         Stage::SettleWait => Some(RGBColor(225, 190, 231)),
         Stage::Returning => Some(RGBColor(187, 222, 251)),

@@ -98,6 +98,15 @@ pub struct Summary {
     /// The pour's run folder (summary, time series, plot); `None` when
     /// none was written.
     pub run_dir: Option<String>,
+    /// The scale's readings of the settled glass, ml, 1 s of robot time
+    /// apart from the controller's end (one for a pour, three for a
+    /// calibration step).
+    pub scale_readings_ml: Vec<f64>,
+    /// The paper's empirical model (`pour calibrate`) at the largest tilt,
+    /// ml; `None` without a calibration or outside its tilts.
+    pub predicted_volume_ml_calibrated: Option<f64>,
+    /// The calibration file that gave it.
+    pub calibration_file: Option<String>,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -126,7 +135,7 @@ impl Summary {
             "outcome            {}\n\
              target             {:.1} % of the {}\n\
              final level        {} by vision, {:.1} % by the scale\n\
-             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt\n\
+             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt, {} by the calibration at the largest tilt\n\
              spill (sim truth)  {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
@@ -144,6 +153,11 @@ impl Summary {
                 .map_or("(none)".to_string(), |v| format!("{v:.1} ml")),
             self.predicted_volume_ml_flow,
             self.predicted_volume_ml,
+            match (self.predicted_volume_ml_calibrated, &self.calibration_file) {
+                (Some(v), _) => format!("{v:.1} ml"),
+                (None, Some(_)) => "(none: the largest tilt is outside it)".to_string(),
+                (None, None) => format!("(none: no calibration, see pour calibrate --drink {})", self.drink),
+            },
             self.spill_ml,
             self.dribble_ml,
             self.pour_time_s,

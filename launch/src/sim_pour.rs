@@ -63,7 +63,32 @@ pub struct SimPour {
     pub runs_dir: Option<std::path::PathBuf>,
     /// A folder perception saves its frames and estimates into.
     pub record: Option<std::path::PathBuf>,
+    /// A calibration step at this tilt, degrees, instead of a pour to
+    /// `target_pct` (`pour calibrate`).
+    pub hold_tilt_deg: Option<f64>,
+    /// Readings of the settled glass, [`READING_INTERVAL_NS`] apart (1 for
+    /// a pour; the paper weighs each calibration step three times).
+    pub scale_readings: usize,
+    /// The volume calibration the report predicts with.
+    pub calibration: CalibrationChoice,
 }
+
+/// Which volume calibration (`pour calibrate`) a pour's report uses.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CalibrationChoice {
+    /// The drink's saved one ([`crate::calibration::default_path`]), if
+    /// there is one.
+    Saved,
+    /// This file; one that cannot be read is said in one line.
+    File(std::path::PathBuf),
+    /// None.
+    Off,
+}
+
+/// Robot time between two readings of the settled glass, ns (1 s).
+pub const READING_INTERVAL_NS: u64 = 1_000_000_000;
+/// Most readings of the settled glass a run takes.
+pub const MAX_SCALE_READINGS: usize = 10;
 
 /// Why no pour could run: the outcome `--json` names, and the error.
 #[derive(Debug)]
@@ -111,6 +136,17 @@ pub fn check_request(p: &SimPour) -> Result<()> {
         bail!(
             "target {} % is outside 0-100 (exclusive of 0)",
             p.target_pct
+        );
+    }
+    if let Some(tilt_deg) = p.hold_tilt_deg {
+        if !(tilt_deg.is_finite() && tilt_deg > 0.0 && tilt_deg < 180.0) {
+            bail!("calibration tilt {tilt_deg} deg is outside 0-180 (exclusive)");
+        }
+    }
+    if !(1..=MAX_SCALE_READINGS).contains(&p.scale_readings) {
+        bail!(
+            "{} scale readings asked for; 1 to {MAX_SCALE_READINGS}",
+            p.scale_readings
         );
     }
     if let Some(settle_s) = p.settle_s {
@@ -334,12 +370,20 @@ fn run_cell(
     })?;
     let mut request_id = 1;
     let name = |s: &str| FixedName::new(s).ok_or_else(|| anyhow!("name '{s}' is too long"));
-    let request = PourRequest::pour(
-        request_id,
-        (p.target_pct / 100.0) as f32,
-        name(&p.drink)?,
-        name(&p.container)?,
-    );
+    let request = match p.hold_tilt_deg {
+        Some(tilt_deg) => PourRequest::calibration_step(
+            request_id,
+            tilt_deg.to_radians() as f32,
+            name(&p.drink)?,
+            name(&p.container)?,
+        ),
+        None => PourRequest::pour(
+            request_id,
+            (p.target_pct / 100.0) as f32,
+            name(&p.drink)?,
+            name(&p.container)?,
+        ),
+    };
     requests.send_copy(request)?;
     cell.spawn("pour-sim", sim_bin, &sim_args(p))?;
     let scale_topic = instance.scale_readings(&node)?;
@@ -355,7 +399,10 @@ fn run_cell(
     let mut recovery: Option<Recovery> = None;
     let mut gave_up_on_glass = false;
 
-    let mut watch = Watch::default();
+    let mut watch = Watch {
+        readings_wanted: p.scale_readings,
+        ..Watch::default()
+    };
     let mut aborting: Option<Instant> = None;
     let mut last_progress = Instant::now();
     let mut next_progress_s = 0.0;
@@ -473,7 +520,7 @@ fn run_cell(
             if !fixable || gave_up_on_glass {
                 // The result is the scale at the controller's end, chosen by
                 // robot time: the same under a seed.
-                if watch.final_reading.is_some() {
+                if watch.final_reading.is_some() && watch.readings.len() >= watch.readings_wanted {
                     break;
                 }
             } else if waiting_for_glass.is_none() {
@@ -571,6 +618,9 @@ fn run_cell(
         Some(operator_line(
             died.as_ref(),
             controller_fault,
+            status
+                .outcome()
+                .filter(|_| status.stage() == Some(Stage::Finished)),
             &controller_outcome,
             can_upright,
             recovered.and_then(|r| r.volume_ml).map(|v| volume_ml - v),
@@ -628,7 +678,33 @@ fn run_cell(
             .filter(|_| vision_seen)
             .map(|c| round(c.volume_ml_at(f64::from(status.liquid_level) * 100.0), 1)),
         run_dir: None,
+        scale_readings_ml: watch
+            .readings
+            .iter()
+            .map(|r| round(self::volume_ml(r), 1))
+            .collect(),
+        predicted_volume_ml_calibrated: None,
+        calibration_file: None,
     };
+    let calibration = match &p.calibration {
+        CalibrationChoice::File(path) => Some(path.clone()),
+        CalibrationChoice::Saved => crate::calibration::default_path(&p.drink)
+            .ok()
+            .filter(|path| path.is_file()),
+        CalibrationChoice::Off => None,
+    };
+    if let Some(path) = &calibration {
+        // A calibration that cannot be read costs its figure, said in one
+        // line; a pour outside its tilts has none.
+        match crate::calibration::Calibration::load(path) {
+            Ok(c) => {
+                summary.predicted_volume_ml_calibrated =
+                    c.volume_ml_at(summary.max_tilt_deg).map(|v| round(v, 1));
+                summary.calibration_file = Some(path.display().to_string());
+            }
+            Err(e) => eprintln!("pour: the volume calibration was not used: {e}"),
+        }
+    }
     if let Some(root) = &p.runs_dir {
         // The pour is over and the can upright: a folder that cannot be
         // written costs the record, not the result.
@@ -704,6 +780,7 @@ fn volume_ml(reading: &ScaleReading) -> f64 {
 fn operator_line(
     died: Option<&Death>,
     fault: Option<Fault>,
+    finished_outcome: Option<Outcome>,
     controller_outcome: &str,
     can_upright: bool,
     recovery_poured_ml: Option<f64>,
@@ -738,11 +815,13 @@ fn operator_line(
             "the pour was stopped ({controller_outcome}): {}; {can}",
             f.describe()
         ),
-        (None, None) if controller_outcome == "foam_timeout" => format!(
-            "the pour ended {controller_outcome}: the head did not come down within the \
-             controller's foam_hold_max_ms; {can}"
-        ),
-        (None, None) => format!("the pour ended {controller_outcome}, {can}"),
+        (None, None) => match finished_outcome {
+            Some(o) => format!(
+                "the pour ended {controller_outcome}: {}; {can}",
+                o.explain()
+            ),
+            None => format!("the pour ended {controller_outcome}, {can}"),
+        },
     }
 }
 
@@ -836,6 +915,10 @@ struct Watch {
     /// Scale readings that came in before the `Finished` status did (the
     /// two services are not ordered with each other).
     early_readings: std::collections::VecDeque<ScaleReading>,
+    /// Readings of the settled glass wanted, and those taken: the first at
+    /// or after the end, then one every `READING_INTERVAL_NS`.
+    readings_wanted: usize,
+    readings: Vec<ScaleReading>,
 }
 
 /// Scale readings kept while the controller's end is not yet known (a few
@@ -866,6 +949,7 @@ impl Watch {
         self.decided_ns = None;
         self.finished_status = None;
         self.final_reading = None;
+        self.readings.clear();
     }
 
     /// The controller's first `Finished` status (later ones repeat it every
@@ -905,19 +989,26 @@ impl Watch {
         self.pick_final_reading();
     }
 
-    /// The first reading at or after the controller's end.
+    /// The first reading at or after the controller's end, and the
+    /// readings of the settled glass after it.
     fn pick_final_reading(&mut self) {
-        if self.final_reading.is_some() {
-            return;
-        }
         let Some(end_ns) = self.finished().map(|s| s.time_ns) else {
             return;
         };
-        self.final_reading = self
-            .early_readings
-            .iter()
-            .find(|r| r.time_ns >= end_ns)
-            .copied();
+        if self.final_reading.is_none() {
+            self.final_reading = self
+                .early_readings
+                .iter()
+                .find(|r| r.time_ns >= end_ns)
+                .copied();
+        }
+        while self.readings.len() < self.readings_wanted {
+            let due_ns = end_ns + self.readings.len() as u64 * READING_INTERVAL_NS;
+            match self.early_readings.iter().find(|r| r.time_ns >= due_ns) {
+                Some(r) => self.readings.push(*r),
+                None => break,
+            }
+        }
     }
 
     fn estimate_seen(&mut self, e: LevelEstimate) {

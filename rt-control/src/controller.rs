@@ -44,6 +44,10 @@
 //!   `estimate_deadline_ms`, or on an `Abort` (the outcome stays).
 //! - `Finished`: over; `outcome` says how it ended. The next `Pour`
 //!   request starts a new pour.
+//! - `CalibrationHold`: a `CalibrationStep` request (`pour calibrate`)
+//!   goes through PrePour and InitialPour to its own tilt, then holds there
+//!   until the outflow has stopped (module `calibration`): `Done`, upright,
+//!   Settling. Its target is the capacity limit (`ContainerFull`).
 //!
 //! In `InitialPour`, `Pouring` and `HoldForFoam`, each tick (module
 //! `end_checks`): the container missing for `container_lost_ms` ->
@@ -86,6 +90,7 @@
 //! until upright. `estimate_age_ms` is `f32::MAX` while no valid estimate
 //! ever arrived.
 
+mod calibration;
 mod end_checks;
 mod frames;
 mod pour;
@@ -454,6 +459,9 @@ impl Controller {
                 self.pour.target_level = target.min(limit);
                 self.state = StageState::PrePour { since_ns: now };
             }
+            Some(RequestKind::CalibrationStep) if self.state.takes_request() => {
+                self.start_calibration_step(request, now);
+            }
             None if self.state.takes_request() => {
                 self.pour = Pour::new(request.request_id);
                 self.end_pour(Outcome::InvalidRequest);
@@ -481,6 +489,7 @@ impl Controller {
                 self.settle_wait(since_ns, goal_rad, now, dt_s)
             }
             StageState::Settling { since_ns } => self.settling(since_ns, now),
+            StageState::CalibrationHold { still } => self.calibration_hold(still, now),
         }
     }
 
@@ -500,10 +509,14 @@ impl Controller {
         match self.state {
             StageState::InitialPour
                 if self.shaper.is_settled()
-                    && self.shaper.position_rad() >= self.config.initial_tilt_rad =>
+                    && self.shaper.position_rad() >= self.first_tilt_rad() =>
             {
-                self.state = StageState::Pouring {
-                    law: PourLaw::new(self.shaper.position_rad()),
+                self.state = if self.pour.hold_tilt_rad.is_some() {
+                    StageState::CalibrationHold { still: None }
+                } else {
+                    StageState::Pouring {
+                        law: PourLaw::new(self.shaper.position_rad()),
+                    }
                 };
             }
             StageState::Returning if self.upright() => {

@@ -12,6 +12,10 @@ pub enum RequestKind {
     Pour = 1,
     /// Stop the pour that `request_id` names and bring the can upright.
     Abort = 2,
+    /// One step of the paper's volume calibration: tilt to `hold_tilt_rad`
+    /// and hold there until the outflow has stopped, then upright and let
+    /// the level settle (`pour calibrate`). The capacity limit still holds.
+    CalibrationStep = 3,
 }
 
 /// A request from the launcher (the operator) to rt-control.
@@ -24,9 +28,12 @@ pub struct PourRequest {
     pub kind: u32,
     /// Unique per request, > 0, increasing.
     pub request_id: u64,
-    /// Target liquid level, fraction of container height, in (0, 1].
+    /// Target liquid level, fraction of container height, in (0, 1]
+    /// (`Pour`; 0 for the other kinds).
     pub target_level: f32,
-    pub reserved: u32,
+    /// Tilt to hold, rad from vertical (`CalibrationStep`; 0 for the other
+    /// kinds).
+    pub hold_tilt_rad: f32,
     /// Drink name, as in the drink data files (`coke`, `water`, ...).
     pub drink: FixedName,
     /// Container name, as in the container data files (`cup`, ...).
@@ -46,7 +53,7 @@ impl PourRequest {
             kind: RequestKind::Pour as u32,
             request_id,
             target_level,
-            reserved: 0,
+            hold_tilt_rad: 0.0,
             drink,
             container,
         }
@@ -57,7 +64,22 @@ impl PourRequest {
         match self.kind {
             1 => Some(RequestKind::Pour),
             2 => Some(RequestKind::Abort),
+            3 => Some(RequestKind::CalibrationStep),
             _ => None,
+        }
+    }
+
+    /// A calibration step: hold `hold_tilt_rad` until the outflow stops.
+    pub fn calibration_step(
+        request_id: u64,
+        hold_tilt_rad: f32,
+        drink: FixedName,
+        container: FixedName,
+    ) -> PourRequest {
+        PourRequest {
+            kind: RequestKind::CalibrationStep as u32,
+            hold_tilt_rad,
+            ..PourRequest::pour(request_id, 0.0, drink, container)
         }
     }
 

@@ -31,11 +31,15 @@ pub enum Stage {
     /// Over; `outcome` says how the pour ended, `FLAG_LEVEL_SETTLED`
     /// whether the final level had settled.
     Finished = 8,
+    /// A calibration step (`RequestKind::CalibrationStep`): held at the
+    /// step's tilt until the outflow has stopped.
+    CalibrationHold = 9,
 }
 
 impl Stage {
-    /// Every stage, in pour order.
-    pub const ALL: [Stage; 9] = [
+    /// Every stage, in pour order (a calibration step's hold, which takes
+    /// Pouring's place, last).
+    pub const ALL: [Stage; 10] = [
         Stage::Idle,
         Stage::PrePour,
         Stage::InitialPour,
@@ -45,6 +49,7 @@ impl Stage {
         Stage::Returning,
         Stage::Settling,
         Stage::Finished,
+        Stage::CalibrationHold,
     ];
 
     /// The stage for a raw value; `None` for one this layout does not define.
@@ -64,6 +69,7 @@ impl Stage {
             Stage::Returning => "returning",
             Stage::Settling => "settling",
             Stage::Finished => "finished",
+            Stage::CalibrationHold => "calibration-hold",
         }
     }
 
@@ -76,6 +82,7 @@ impl Stage {
                 | Stage::HoldForFoam
                 | Stage::SettleWait
                 | Stage::Returning
+                | Stage::CalibrationHold
         )
     }
 }
@@ -159,6 +166,31 @@ impl Outcome {
             Outcome::CameraFault => "camera_fault",
             Outcome::RobotLost => "robot_lost",
             Outcome::FoamTimeout => "foam_timeout",
+        }
+    }
+
+    /// What the outcome means, for the operator's one line.
+    pub fn explain(self) -> &'static str {
+        match self {
+            Outcome::Pending => "not decided yet",
+            Outcome::Done => "the target level was reached",
+            Outcome::ContainerFull => "stopped at the controller's capacity limit, below the rim",
+            Outcome::CanEmpty => "the can ran dry before the target",
+            Outcome::NoContainer => "no container was seen under the can",
+            Outcome::OpaqueContainer => {
+                "the container is not transparent, its level cannot be seen"
+            }
+            Outcome::PerceptionTimeout => "no valid level estimate came within the deadline",
+            Outcome::InvalidRequest => "the request was malformed",
+            Outcome::Aborted => "the operator aborted",
+            Outcome::RobotFault => "the robot reported a fault",
+            Outcome::ContainerLost => "the container disappeared during the pour",
+            Outcome::PerceptionFault => "perception's estimates could not be trusted",
+            Outcome::CameraFault => "perception reported a camera fault",
+            Outcome::RobotLost => "the robot's clock stopped",
+            Outcome::FoamTimeout => {
+                "the head did not come down within the controller's foam_hold_max_ms"
+            }
         }
     }
 }

@@ -96,12 +96,19 @@ impl Validate for PourRequest {
         if self.request_id == 0 {
             return Err(InvalidSample::OutOfRange("request_id"));
         }
-        if kind == crate::RequestKind::Pour {
-            if !self.target_level.is_finite() {
-                return Err(InvalidSample::NotFinite("target_level"));
-            }
-            if self.target_level <= 0.0 || self.target_level > 1.0 {
-                return Err(InvalidSample::OutOfRange("target_level"));
+        if kind == crate::RequestKind::CalibrationStep {
+            // Past upright and short of the joint's range; the controller
+            // checks it against its own largest tilt.
+            finite_in("hold_tilt_rad", self.hold_tilt_rad, 0.0, 3.2)?;
+        }
+        if kind != crate::RequestKind::Abort {
+            if kind == crate::RequestKind::Pour {
+                if !self.target_level.is_finite() {
+                    return Err(InvalidSample::NotFinite("target_level"));
+                }
+                if self.target_level <= 0.0 || self.target_level > 1.0 {
+                    return Err(InvalidSample::OutOfRange("target_level"));
+                }
             }
             if self.drink.as_str().is_none() {
                 return Err(InvalidSample::Undefined("drink"));
@@ -337,6 +344,18 @@ mod tests {
         r.kind = 77;
         assert_eq!(r.validate(), Err(InvalidSample::Undefined("kind")));
         assert_eq!(PourRequest::abort(3).validate(), Ok(()));
+        let step = PourRequest::calibration_step(4, 1.2, name, name);
+        assert_eq!(step.validate(), Ok(()));
+        let backwards = PourRequest::calibration_step(4, -0.1, name, name);
+        assert_eq!(
+            backwards.validate(),
+            Err(InvalidSample::OutOfRange("hold_tilt_rad"))
+        );
+        let nan = PourRequest::calibration_step(4, f32::NAN, name, name);
+        assert_eq!(
+            nan.validate(),
+            Err(InvalidSample::NotFinite("hold_tilt_rad"))
+        );
     }
 
     #[test]

@@ -187,6 +187,9 @@ pub struct Catalogue {
 struct SimList {
     drinks: Vec<String>,
     containers: Vec<ContainerInfo>,
+    /// Nominal density per drink, g/ml.
+    #[serde(default)]
+    drink_densities_g_ml: std::collections::BTreeMap<String, f64>,
 }
 
 impl Catalogue {
@@ -220,6 +223,17 @@ impl Catalogue {
             c.check()?;
         }
         Ok(found)
+    }
+
+    /// The nominal density of `drink` in the cell whose pour-sim is
+    /// `sim_bin`, g/ml (`None`: pour-sim does not give one).
+    pub fn drink_density_of(sim_bin: &Path, drink: &str) -> Result<Option<f64>, CatalogueError> {
+        let list: SimList = ask_json(sim_bin, &["--list", "--json"])?;
+        Ok(list
+            .drink_densities_g_ml
+            .get(drink)
+            .copied()
+            .filter(|d| d.is_finite() && *d > 0.0))
     }
 
     /// A catalogue from its parts, every curve checked.

@@ -100,7 +100,14 @@ impl Controller {
         if !reached {
             return None;
         }
-        if view.fresh && view.head_seen && !self.pour.waited_for_head && c.foam_settle_wait_ms > 0 {
+        // A calibration step's target is the capacity limit: reaching it
+        // ends the step at once, head or not.
+        let wait_for_head = view.fresh
+            && view.head_seen
+            && !self.pour.waited_for_head
+            && c.foam_settle_wait_ms > 0
+            && self.pour.hold_tilt_rad.is_none();
+        if wait_for_head {
             self.pour.waited_for_head = true;
             let goal_rad = c.pour_min_tilt_rad.min(self.shaper.position_rad());
             self.state = StageState::SettleWait {

@@ -13,6 +13,8 @@ pub(super) struct Pour {
     pub target_level: f64,
     /// The capacity limit cut the request's target.
     pub target_cut: bool,
+    /// A calibration step's tilt, rad (`None`: a pour to a target).
+    pub hold_tilt_rad: Option<f64>,
     /// Robot clock at the first tilt; `None` before it and once upright.
     pub start_ns: Option<u64>,
     /// First tilt until upright again, ms (Settling does not count).
@@ -38,6 +40,7 @@ impl Pour {
             outcome: Outcome::Pending,
             target_level: 0.0,
             target_cut: false,
+            hold_tilt_rad: None,
             start_ns: None,
             pour_time_ms: 0.0,
             max_tilt_rad: 0.0,

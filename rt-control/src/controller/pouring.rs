@@ -22,6 +22,9 @@ impl Controller {
         if let Some(goal) = self.level_checks(&view, now) {
             return goal;
         }
+        if self.pour.hold_tilt_rad.is_some() {
+            return self.calibration_tilt(&view);
+        }
         if let Some(goal) = self.hold_when_foam_high(&view, now) {
             return goal;
         }

@@ -40,6 +40,12 @@ pub(super) enum StageState {
     Finished {
         level_settled: bool,
     },
+    /// A calibration step held at its tilt; `still`: since when (robot
+    /// clock ns) the level has not risen, and the level it is measured
+    /// from (`None` before the first tick).
+    CalibrationHold {
+        still: Option<(u64, f64)>,
+    },
 }
 
 impl StageState {
@@ -55,6 +61,7 @@ impl StageState {
             StageState::Returning => Stage::Returning,
             StageState::Settling { .. } => Stage::Settling,
             StageState::Finished { .. } => Stage::Finished,
+            StageState::CalibrationHold { .. } => Stage::CalibrationHold,
         }
     }
 
@@ -67,6 +74,7 @@ impl StageState {
                 | StageState::Pouring { .. }
                 | StageState::HoldForFoam { .. }
                 | StageState::SettleWait { .. }
+                | StageState::CalibrationHold { .. }
         )
     }
 

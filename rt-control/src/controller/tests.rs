@@ -597,3 +597,73 @@ fn foam_that_never_settles_ends_foam_timeout_works() {
         c.stage()
     );
 }
+
+/// Runs a calibration step at `tilt_deg` against frames whose level is
+/// `level(ms)`, until it is decided or `until_ms`; returns the controller,
+/// the largest tilt commanded and the tick at which the outcome came.
+fn calibration_step(
+    tilt_deg: f64,
+    level: impl Fn(u64) -> f32,
+    until_ms: u64,
+) -> (Controller, f64, Option<u64>) {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let name = FixedName::new("coke").unwrap();
+    let request = PourRequest::calibration_step(1, tilt_deg.to_radians() as f32, name, name);
+    let mut max_cmd: f64 = 0.0;
+    for ms in 30..until_ms {
+        let l = level(ms);
+        let out = tick(
+            &mut c,
+            ms * MS,
+            Some(foam_frame(ms, l, l)),
+            (ms == 30).then_some(request),
+        );
+        max_cmd = max_cmd.max(out.tilt_cmd_rad);
+        if out.status.outcome() != Some(Outcome::Pending) {
+            return (c, max_cmd, Some(ms));
+        }
+    }
+    (c, max_cmd, None)
+}
+
+#[test]
+fn calibration_step_holds_its_tilt_until_the_level_stops_works() {
+    // 50 deg, below the initial pour's 55: the level rises for 6 s, then
+    // stands still.
+    let rising = |ms: u64| (0.1 + 0.05 * (ms.min(6_000) as f32 / 1000.0)).min(0.4);
+    let (c, max_cmd, decided) = calibration_step(50.0, rising, 20_000);
+    assert!((max_cmd - 50f64.to_radians()).abs() < 1e-6, "{max_cmd}");
+    assert_eq!(c.outcome(), Outcome::Done);
+    let decided = decided.unwrap();
+    // The still level must last can_empty_timeout_ms (3 s) after the rise.
+    assert!((9_000..9_300).contains(&decided), "{decided} ms");
+    assert_eq!(c.stage(), Stage::Returning);
+}
+
+#[test]
+fn calibration_step_never_ends_while_the_level_rises_works() {
+    let rising = |ms: u64| 0.1 + 0.02 * (ms as f32 / 1000.0);
+    let (c, _, decided) = calibration_step(80.0, rising, 15_000);
+    assert_eq!(decided, None);
+    assert_eq!(c.stage(), Stage::CalibrationHold);
+}
+
+#[test]
+fn calibration_step_at_capacity_ends_container_full_works() {
+    let config = ControllerConfig::default();
+    let limit = (config.capacity_level - config.capacity_margin) as f32;
+    let rising = move |ms: u64| (0.1 + 0.1 * (ms as f32 / 1000.0)).min(limit + 0.02);
+    let (c, _, decided) = calibration_step(100.0, rising, 20_000);
+    assert_eq!(c.outcome(), Outcome::ContainerFull);
+    assert!(decided.unwrap() < 9_000);
+}
+
+#[test]
+fn calibration_step_past_the_largest_tilt_is_refused_works() {
+    let config = ControllerConfig::default();
+    let too_far = config.max_tilt_rad.to_degrees() + 1.0;
+    let (c, max_cmd, decided) = calibration_step(too_far, |_| 0.1, 1_000);
+    assert_eq!(c.outcome(), Outcome::InvalidRequest);
+    assert_eq!(decided, Some(30));
+    assert_eq!(max_cmd, 0.0);
+}

@@ -23,7 +23,7 @@ impl Controller {
             }
             self.pour.start_tilting(now);
             self.state = StageState::InitialPour;
-            return c.initial_tilt_rad;
+            return self.first_tilt_rad();
         }
         let last_heard = self.frames.newest_capture_ns().unwrap_or(0).max(since_ns);
         if now.saturating_sub(last_heard) > c.estimate_deadline_ms * NS_PER_MS {

@@ -118,7 +118,8 @@ fn main() -> ExitCode {
 /// piecewise-linear curve through them is within 0.1 ml of the profile's).
 const CURVE_STEPS: usize = 100;
 
-/// What the data files offer, as one JSON object: the names, and for each
+/// What the data files offer, as one JSON object: the names, each drink's
+/// nominal density, and for each
 /// container whether it is there and transparent, its capacity at the rim
 /// and its volume against level (% of the inner height), as a cell's
 /// catalogue of measured glasses would give it.
@@ -152,8 +153,18 @@ fn catalogue_json() -> anyhow::Result<String> {
         .iter()
         .map(|(_, name, what)| serde_json::json!({ "name": name, "what": what }))
         .collect();
+    // Nominal densities: what a cell knows of its drinks, to turn a
+    // scale's grams into ml (`pour calibrate --typed`).
+    let mut densities = serde_json::Map::new();
+    for name in Drink::list() {
+        densities.insert(
+            name.to_string(),
+            serde_json::json!(Drink::load(name)?.density_g_ml.nominal),
+        );
+    }
     let value = serde_json::json!({
         "drinks": Drink::list(),
+        "drink_densities_g_ml": densities,
         "containers": containers,
         "cameras": CameraConfig::list(),
         "scenarios": scenarios,
