@@ -9,8 +9,14 @@
 //! can is given all the time it needs. A dynamic pour returns before that,
 //! so the calibration at a pour's largest tilt is an upper bound, as the
 //! cylinder model is (BENCHMARKS.md, "The paper's experiments").
+//!
+//! What the calibration measures is the can's equilibrium at each tilt,
+//! the one thing the controller's can model takes from the cylinder. Put
+//! in its place, the can model's outflow integrated over the pour's tilt
+//! history ([`Calibration::poured_ml_over`]) predicts a dynamic pour.
 
 use nalgebra::{DMatrix, DVector};
+use rt_control::can_model::CanModel;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -156,6 +162,45 @@ impl Calibration {
         let [lo, hi] = self.angle_range_deg;
         (angle_deg.is_finite() && (lo..=hi).contains(&angle_deg))
             .then(|| cubic(&self.coefficients_ml, angle_deg))
+    }
+
+    /// What a can held long enough at `angle_deg` has poured, ml: the
+    /// cubic inside the calibrated tilts (never below 0); beyond the
+    /// largest, the largest's; below the smallest, a straight line down to
+    /// `flow_start_deg`, where a full can starts to pour.
+    pub fn equilibrium_poured_ml(&self, angle_deg: f64, flow_start_deg: f64) -> f64 {
+        let [lo, hi] = self.angle_range_deg;
+        let at = |a: f64| cubic(&self.coefficients_ml, a).max(0.0);
+        if angle_deg >= hi {
+            at(hi)
+        } else if angle_deg >= lo {
+            at(angle_deg)
+        } else if angle_deg <= flow_start_deg || lo <= flow_start_deg {
+            0.0
+        } else {
+            at(lo) * (angle_deg - flow_start_deg) / (lo - flow_start_deg)
+        }
+    }
+
+    /// The can model's outflow over a pour, ml: `tilts` is the tilt
+    /// history (time s, tilt degrees, in time order); what stands above
+    /// the calibrated equilibrium drains with `drain_time_s`, from a full
+    /// `can` (rt-control's `ExpectedFlow`, with the calibration in place
+    /// of the cylinder).
+    pub fn poured_ml_over(&self, tilts: &[(f64, f64)], can: &CanModel, drain_time_s: f64) -> f64 {
+        let flow_start_deg = can.flow_start_tilt_rad().to_degrees();
+        let mut content_ml = can.fill_ml;
+        for pair in tilts.windows(2) {
+            let [(t0, _), (t1, tilt_deg)] = [pair[0], pair[1]];
+            let dt_s = t1 - t0;
+            if !(dt_s.is_finite() && dt_s > 0.0 && tilt_deg.is_finite()) {
+                continue;
+            }
+            let retained_ml = can.fill_ml - self.equilibrium_poured_ml(tilt_deg, flow_start_deg);
+            let excess_ml = (content_ml - retained_ml).max(0.0);
+            content_ml -= excess_ml * (1.0 - (-dt_s / drain_time_s.max(1e-3)).exp());
+        }
+        can.fill_ml - content_ml
     }
 
     /// Reads a saved calibration, checked.
@@ -335,6 +380,33 @@ mod tests {
         let sum: f64 = c.points.iter().map(|p| p.residual_ml).sum();
         // Least squares with a constant term: the residuals sum to zero.
         assert!(sum.abs() < 1e-6, "{sum}");
+    }
+
+    #[test]
+    fn poured_over_a_held_tilt_drains_to_the_calibration_works() {
+        let c = Calibration::fit("coke", "bowl", "test", &steps(|a| 4.0 * (a - 30.0))).unwrap();
+        let can = CanModel::SODA_355_ML;
+        // Held at 70 deg for 30 s (20 drain times): all but nothing of
+        // f(70) = 160 ml; for 2 s (one drain time): 1 - 1/e of it.
+        let held = |s: f64| -> Vec<(f64, f64)> {
+            (0..=(s * 100.0) as usize)
+                .map(|k| (k as f64 * 0.01, 70.0))
+                .collect()
+        };
+        assert!((c.poured_ml_over(&held(30.0), &can, 2.0) - 160.0).abs() < 1e-3);
+        let short = c.poured_ml_over(&held(2.0), &can, 2.0);
+        assert!(
+            (short - 160.0 * (1.0 - (-1.0f64).exp())).abs() < 1e-6,
+            "{short}"
+        );
+        // Upright, nothing; below the calibrated tilts, less than at 50.
+        assert_eq!(c.equilibrium_poured_ml(0.0, 29.0), 0.0);
+        let at_40 = c.equilibrium_poured_ml(40.0, 29.0);
+        assert!(at_40 > 0.0 && at_40 < c.equilibrium_poured_ml(50.0, 29.0));
+        assert_eq!(
+            c.equilibrium_poured_ml(120.0, 29.0),
+            c.equilibrium_poured_ml(100.0, 29.0)
+        );
     }
 
     #[test]

@@ -268,6 +268,8 @@ pub struct Row {
     /// ... and the paper's empirical model (`pour calibrate`) at the
     /// largest tilt, in the trials that had a calibration.
     pub volume_error_calibrated: ErrorStats,
+    /// ... and the can model's outflow with the calibration's equilibrium.
+    pub volume_error_calibrated_flow: ErrorStats,
     pub seeds: Vec<u64>,
 }
 
@@ -364,6 +366,7 @@ pub fn run(
             volume_error_flow: error_of(&|s| Some(s.predicted_volume_ml_flow)),
             volume_error_cylinder: error_of(&|s| Some(s.predicted_volume_ml)),
             volume_error_calibrated: error_of(&|s| s.predicted_volume_ml_calibrated),
+            volume_error_calibrated_flow: error_of(&|s| s.predicted_volume_ml_calibrated_flow),
             seeds,
         });
     }
@@ -374,8 +377,8 @@ pub fn run(
 /// per row: mean, sigma and worst for each.
 pub fn predictors_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst | calibration at max tilt mean | sigma | worst |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst | calibration at max tilt mean | sigma | worst | can model outflow, calibrated, mean | sigma | worst |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let cells = |e: &ErrorStats| {
         if e.n == 0 {
@@ -386,7 +389,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
     };
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.0} | {} | {} | {} | {} | {} |\n",
             r.paper.drink,
             r.paper.container,
             r.paper.camera,
@@ -395,6 +398,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
             cells(&r.volume_error_flow),
             cells(&r.volume_error_cylinder),
             cells(&r.volume_error_calibrated),
+            cells(&r.volume_error_calibrated_flow),
         ));
     }
     let all = |pick: fn(&Row) -> &ErrorStats| {
@@ -412,11 +416,12 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
         format!("mean {mean:+.1} ml, worst {worst:+.1} ml over {n} trials")
     };
     out.push_str(&format!(
-        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}; calibration at max tilt {}.\n",
+        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}; calibration at max tilt {}; can model outflow, calibrated, {}.\n",
         all(|r| &r.volume_error_vision),
         all(|r| &r.volume_error_flow),
         all(|r| &r.volume_error_cylinder),
         all(|r| &r.volume_error_calibrated),
+        all(|r| &r.volume_error_calibrated_flow),
     ));
     out
 }

@@ -107,6 +107,10 @@ pub struct Summary {
     pub predicted_volume_ml_calibrated: Option<f64>,
     /// The calibration file that gave it.
     pub calibration_file: Option<String>,
+    /// The can model's outflow over the pour's tilt history with the
+    /// calibration's equilibrium in place of the cylinder's, ml; `None`
+    /// without a calibration.
+    pub predicted_volume_ml_calibrated_flow: Option<f64>,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -135,7 +139,7 @@ impl Summary {
             "outcome            {}\n\
              target             {:.1} % of the {}\n\
              final level        {} by vision, {:.1} % by the scale\n\
-             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt, {} by the calibration at the largest tilt\n\
+             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt, {} by the calibration at the largest tilt, {} by the can model's outflow with the calibration\n\
              spill (sim truth)  {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
@@ -158,6 +162,8 @@ impl Summary {
                 (None, Some(_)) => "(none: the largest tilt is outside it)".to_string(),
                 (None, None) => format!("(none: no calibration, see pour calibrate --drink {})", self.drink),
             },
+            self.predicted_volume_ml_calibrated_flow
+                .map_or("(none)".to_string(), |v| format!("{v:.1} ml")),
             self.spill_ml,
             self.dribble_ml,
             self.pour_time_s,

@@ -685,6 +685,7 @@ fn run_cell(
             .collect(),
         predicted_volume_ml_calibrated: None,
         calibration_file: None,
+        predicted_volume_ml_calibrated_flow: None,
     };
     let calibration = match &p.calibration {
         CalibrationChoice::File(path) => Some(path.clone()),
@@ -700,6 +701,19 @@ fn run_cell(
             Ok(c) => {
                 summary.predicted_volume_ml_calibrated =
                     c.volume_ml_at(summary.max_tilt_deg).map(|v| round(v, 1));
+                // The commanded can is rt-control's, draining as its
+                // estimator's can model does.
+                let tilts: Vec<(f64, f64)> = series
+                    .rows()
+                    .iter()
+                    .map(|r| (r.time_s, r.tilt_deg))
+                    .collect();
+                let drain_time_s = rt_control::level_estimator::EstimatorConfig::default()
+                    .drain_time_ms as f64
+                    * 1e-3;
+                let can = rt_control::can_model::CanModel::SODA_355_ML;
+                summary.predicted_volume_ml_calibrated_flow =
+                    Some(round(c.poured_ml_over(&tilts, &can, drain_time_s), 1));
                 summary.calibration_file = Some(path.display().to_string());
             }
             Err(e) => eprintln!("pour: the volume calibration was not used: {e}"),

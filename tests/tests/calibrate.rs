@@ -101,6 +101,18 @@ fn calibrate_fits_saves_and_pour_sim_uses_it_works() {
     // did (the calibration is the drained can's).
     assert!(calibrated > scale - 5.0, "{calibrated} vs {scale}");
     assert!(calibrated < 356.0, "{calibrated}");
+    // The can model's outflow with the calibration's equilibrium in place
+    // of the cylinder's follows the dynamic pour, much closer than the
+    // cylinder's outflow does.
+    let flow = s["predicted_volume_ml_flow"].as_f64().expect("flow");
+    let calibrated_flow = s["predicted_volume_ml_calibrated_flow"]
+        .as_f64()
+        .expect("a calibrated flow prediction");
+    assert!(
+        (calibrated_flow - scale).abs() < 10.0
+            && (calibrated_flow - scale).abs() < 0.5 * (flow - scale).abs(),
+        "calibrated flow {calibrated_flow}, flow {flow}, scale {scale}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
