@@ -5,7 +5,7 @@
 //! writes each photo's overlay into OVERLAY_DIR when given.
 
 use perception::overlay;
-use perception::photo_truth::{measure_all, summary};
+use perception::photo_truth::{measure_all, measure_all_against, summary, Measured, StandIn};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -68,5 +68,39 @@ fn main() -> ExitCode {
         let (mean, worst) = summary(&measured);
         println!("mean |error| {mean:.1}, worst {worst:.1} points of %");
     }
+    // No photo has its empty glass: `--reference` is checked against two
+    // stand-ins (photo_truth::StandIn).
+    for stand_in in [StandIn::Itself, StandIn::PaintedEmpty] {
+        let measured = match measure_all_against(&dir, stand_in) {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("photos: {e}");
+                return ExitCode::FAILURE;
+            }
+        };
+        println!("\n--reference: {stand_in:?} (no mask)");
+        rows(&measured);
+    }
     ExitCode::SUCCESS
+}
+
+/// The table's rows, then the mean and worst |error|.
+fn rows(measured: &[Measured]) {
+    println!("| photo | truth % | found % | error | foam % | confidence | reason |");
+    println!("|---|---|---|---|---|---|---|");
+    for m in measured {
+        let a = &m.analysis;
+        println!(
+            "| {} | {:.1} | {} | {} | {} | {:.2} | {} |",
+            m.truth.file,
+            m.truth.level_pct,
+            a.liquid_level_pct.map_or("-".into(), |l| format!("{l:.1}")),
+            m.error_pct().map_or("-".into(), |e| format!("{e:+.1}")),
+            a.foam_top_pct.map_or("-".into(), |l| format!("{l:.1}")),
+            a.confidence,
+            a.reason.as_deref().unwrap_or(""),
+        );
+    }
+    let (mean, worst) = summary(measured);
+    println!("mean |error| {mean:.1}, worst {worst:.1} points of %");
 }

@@ -38,12 +38,12 @@ use std::ops::Range;
 
 /// The margins that show the background: this share of the width in from
 /// each side (clear of a panel's border) ...
-const MARGIN_FROM_SHARE: f32 = 0.03;
+pub(crate) const MARGIN_FROM_SHARE: f32 = 0.03;
 /// ... to this share.
-const MARGIN_TO_SHARE: f32 = 0.11;
+pub(crate) const MARGIN_TO_SHARE: f32 = 0.11;
 /// A pixel differs from its row's background by at least this, summed
 /// RGB: about 8 grey levels a channel, past JPEG noise.
-const DIFFER_MIN_SUM: f32 = 24.0;
+pub(crate) const DIFFER_MIN_SUM: f32 = 24.0;
 /// ... and by this many times the row's own spread in the margins.
 const DIFFER_SPREADS: f32 = 4.0;
 /// The spread is smoothed over this share of the height either side.
@@ -87,7 +87,7 @@ const BELOW_WALLS_SHARE: f32 = 0.3;
 
 /// The interior band: this share of the half width either side of the
 /// centre (clear of the walls' refraction).
-const BAND_SHARE: f32 = 0.6;
+pub(crate) const BAND_SHARE: f32 = 0.6;
 /// The side bands, where a flat floor's ellipse meets the outline: from
 /// this share of the half width ...
 const SIDE_FROM_SHARE: f32 = 0.65;
@@ -100,9 +100,9 @@ const BESIDE_FROM_SHARE: f32 = 0.04;
 const BESIDE_TO_SHARE: f32 = 0.15;
 /// Rows taken as empty: from this share of `H` under the rim (clear of
 /// its highlight) ...
-const EMPTY_FROM_SHARE: f32 = 0.03;
+pub(crate) const EMPTY_FROM_SHARE: f32 = 0.03;
 /// ... to this share.
-const EMPTY_TO_SHARE: f32 = 0.12;
+pub(crate) const EMPTY_TO_SHARE: f32 = 0.12;
 /// The liquid's body is this high a percentile of the rows' differences.
 const BODY_PERCENTILE: f32 = 0.9;
 /// A coloured drink: its body differs from the empty rows by more than
@@ -114,7 +114,7 @@ const BAND_START_SHARE: f32 = 0.25;
 /// ... and ends where it stays above this share.
 const BAND_END_SHARE: f32 = 0.75;
 /// "Stays": for this share of `H` (at least 2 rows).
-const STAYS_SHARE: f32 = 0.02;
+pub(crate) const STAYS_SHARE: f32 = 0.02;
 /// A row is still liquid while its colour is nearer the liquid's than
 /// this share of the way to the empty glass's.
 const LIQUID_COLOUR_SHARE: f32 = 0.5;
@@ -124,7 +124,7 @@ const LIQUID_COLOUR_SHARE: f32 = 0.5;
 const FLAT_FLOOR_RISE_SHARE: f32 = 0.5;
 /// The liquid's rows may break for this share of `H` (a bubble, a
 /// highlight).
-const LIQUID_GAP_SHARE: f32 = 0.01;
+pub(crate) const LIQUID_GAP_SHARE: f32 = 0.01;
 /// A clear drink's change: this many times the empty rows' spread ...
 const CLEAR_CHANGE_SPREADS: f32 = 4.0;
 /// ... and at least this, summed RGB.
@@ -179,7 +179,7 @@ impl ContainerMask {
     }
 
     /// First and last row, first and last column, or `None` when empty.
-    fn bounds(&self) -> Option<(usize, usize, usize, usize)> {
+    pub(crate) fn bounds(&self) -> Option<(usize, usize, usize, usize)> {
         let first = self.rows.iter().position(Option::is_some)?;
         let last = self.rows.iter().rposition(Option::is_some)?;
         let spans = self.rows.iter().flatten();
@@ -218,12 +218,14 @@ pub struct VesselRows {
     pub rim_px: f32,
     /// The liquid surface's centre row.
     pub surface_px: Option<f32>,
+    /// The foam's top row, when a head was seen.
+    pub foam_top_px: Option<f32>,
     /// The interior floor's row.
     pub floor_px: f32,
 }
 
 impl Analysis {
-    fn nothing(confidence: f32, reason: &str) -> Analysis {
+    pub(crate) fn nothing(confidence: f32, reason: &str) -> Analysis {
         Analysis {
             container_present: false,
             container_transparent: false,
@@ -239,14 +241,14 @@ impl Analysis {
 
 /// The image smoothed (3x3 mean, against JPEG blocks and sensor noise),
 /// as RGB floats.
-struct Smoothed {
-    width: usize,
-    height: usize,
+pub(crate) struct Smoothed {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
     rgb: Vec<[f32; 3]>,
 }
 
 impl Smoothed {
-    fn of(image: &Rgb8) -> Smoothed {
+    pub(crate) fn of(image: &Rgb8) -> Smoothed {
         let (w, h) = (image.width, image.height);
         let mut rgb = vec![[0.0f32; 3]; w * h];
         for y in 0..h {
@@ -272,7 +274,7 @@ impl Smoothed {
         }
     }
 
-    fn at(&self, x: usize, y: usize) -> [f32; 3] {
+    pub(crate) fn at(&self, x: usize, y: usize) -> [f32; 3] {
         self.rgb[y * self.width + x]
     }
 
@@ -304,7 +306,7 @@ impl Smoothed {
 }
 
 /// Median (the upper one of an even count); 0 for none.
-fn median(values: &mut [f32]) -> f32 {
+pub(crate) fn median(values: &mut [f32]) -> f32 {
     percentile(values, 0.5)
 }
 
@@ -317,7 +319,7 @@ fn percentile(values: &mut [f32], share: f32) -> f32 {
     *values.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
 }
 
-fn l1(a: [f32; 3], b: [f32; 3]) -> f32 {
+pub(crate) fn l1(a: [f32; 3], b: [f32; 3]) -> f32 {
     (a[0] - b[0]).abs() + (a[1] - b[1]).abs() + (a[2] - b[2]).abs()
 }
 
@@ -460,29 +462,29 @@ impl WallLine {
 
 /// The vessel's walls and rows.
 #[derive(Debug, Clone, Copy)]
-struct Vessel {
-    left_px: f32,
-    right_px: f32,
+pub(crate) struct Vessel {
+    pub(crate) left_px: f32,
+    pub(crate) right_px: f32,
     /// Rim ellipse's centre row (the walls' top).
-    rim_row: usize,
+    pub(crate) rim_row: usize,
     /// The rim ellipse's top (the box's top).
-    box_top: usize,
+    pub(crate) box_top: usize,
     /// Where the walls end.
-    walls_bottom: usize,
+    pub(crate) walls_bottom: usize,
     /// The last row of the vessel's body seen below the walls.
-    body_end: usize,
+    pub(crate) body_end: usize,
     /// The last row a coloured liquid's colour is followed down to.
-    search_end: usize,
+    pub(crate) search_end: usize,
 }
 
 impl Vessel {
-    fn width_px(&self) -> f32 {
+    pub(crate) fn width_px(&self) -> f32 {
         self.right_px - self.left_px
     }
 }
 
 /// The longest run of `true` in `rows`, allowing gaps of `gap` rows.
-fn longest_run(rows: &[bool], gap: usize) -> Option<(usize, usize)> {
+pub(crate) fn longest_run(rows: &[bool], gap: usize) -> Option<(usize, usize)> {
     let (mut best, mut start, mut last, mut missed) = (None::<(usize, usize)>, None, 0, 0);
     for (y, &on) in rows.iter().enumerate() {
         if on {
@@ -785,6 +787,9 @@ struct Reading {
     floor_px: f32,
     confidence: f32,
     reason: Option<&'static str>,
+    /// Read from a coloured drink's own colour (its floor is where that
+    /// colour ends), not from a clear one's faint refraction.
+    coloured: bool,
 }
 
 /// Finds the surface and the floor in the vessel's rows.
@@ -882,6 +887,7 @@ fn measure(p: &Profiles, vessel: &Vessel) -> Result<Reading, &'static str> {
             floor_px: floor,
             confidence,
             reason,
+            coloured: true,
         });
     }
     // A clear drink (or none): the base's refraction, then the first
@@ -920,6 +926,7 @@ fn measure(p: &Profiles, vessel: &Vessel) -> Result<Reading, &'static str> {
         } else {
             "no liquid seen (or a clear one that changes nothing)"
         }),
+        coloured: false,
     })
 }
 
@@ -941,6 +948,21 @@ fn looks_transparent(p: &Profiles, vessel: &Vessel) -> bool {
 
 /// Analyses one image; `mask`, when given, is the container's region.
 pub fn analyze(image: &Rgb8, mask: Option<&ContainerMask>) -> Analysis {
+    analyze_parts(image, mask).analysis
+}
+
+/// What `analyze` found, with what it was found in: the smoothed image,
+/// the vessel (when one was found) and whether a coloured drink's own
+/// colour gave the floor (`analyze_reference` measures on them).
+pub(crate) struct Parts {
+    pub(crate) analysis: Analysis,
+    pub(crate) smoothed: Smoothed,
+    pub(crate) vessel: Option<Vessel>,
+    pub(crate) coloured: bool,
+}
+
+/// As [`analyze`], keeping the parts.
+pub(crate) fn analyze_parts(image: &Rgb8, mask: Option<&ContainerMask>) -> Parts {
     let smoothed = Smoothed::of(image);
     let background = Background::of(&smoothed);
     let silhouette = Silhouette::of(&smoothed, &background);
@@ -950,7 +972,14 @@ pub fn analyze(image: &Rgb8, mask: Option<&ContainerMask>) -> Analysis {
     };
     let vessel = match vessel {
         Ok(v) => v,
-        Err(why) => return Analysis::nothing(0.6, why),
+        Err(why) => {
+            return Parts {
+                analysis: Analysis::nothing(0.6, why),
+                smoothed,
+                vessel: None,
+                coloured: false,
+            }
+        }
     };
     let p = profiles(&smoothed, &background, &vessel);
     let mut out = Analysis {
@@ -963,47 +992,63 @@ pub fn analyze(image: &Rgb8, mask: Option<&ContainerMask>) -> Analysis {
         reason: None,
         rows: None,
     };
-    let box_of = |bottom: f32| {
-        Some([
-            vessel.left_px.max(0.0) as u32,
-            vessel.box_top as u32,
-            vessel.right_px.max(0.0) as u32,
-            bottom.max(vessel.walls_bottom as f32) as u32,
-        ])
-    };
-    out.container_box = box_of(0.0);
+    out.container_box = vessel.box_to(0.0);
+    let mut coloured = false;
     if !out.container_transparent {
         out.confidence = 0.6;
         out.reason = Some("opaque container: its contents cannot be seen".into());
-        return out;
-    }
-    match measure(&p, &vessel) {
-        Err(why) => {
-            out.confidence = 0.2;
-            out.reason = Some(why.into());
+    } else {
+        match measure(&p, &vessel) {
+            Err(why) => {
+                out.confidence = 0.2;
+                out.reason = Some(why.into());
+            }
+            Ok(reading) => {
+                coloured = reading.coloured;
+                let rim = vessel.rim_row as f32;
+                out.container_box = vessel.box_to(reading.floor_px);
+                // No surface seen: empty (the reason says it may be a clear
+                // drink that changes nothing).
+                let surface = reading.surface_px.unwrap_or(reading.floor_px);
+                out.liquid_level_pct = Some(vessel.level_pct(surface, reading.floor_px));
+                out.confidence = reading.confidence;
+                out.reason = reading.reason.map(str::to_string);
+                out.rows = Some(VesselRows {
+                    left_px: vessel.left_px,
+                    right_px: vessel.right_px,
+                    rim_px: rim,
+                    surface_px: reading.surface_px,
+                    foam_top_px: None,
+                    floor_px: reading.floor_px,
+                });
+            }
         }
-        Ok(reading) => {
-            let rim = vessel.rim_row as f32;
-            out.container_box = box_of(reading.floor_px);
-            // No surface seen: empty (the reason says it may be a clear
-            // drink that changes nothing).
-            let surface = reading.surface_px.unwrap_or(reading.floor_px);
-            out.liquid_level_pct = Some(
-                (100.0 * (reading.floor_px - surface) / (reading.floor_px - rim).max(1.0))
-                    .clamp(0.0, 100.0),
-            );
-            out.confidence = reading.confidence;
-            out.reason = reading.reason.map(str::to_string);
-            out.rows = Some(VesselRows {
-                left_px: vessel.left_px,
-                right_px: vessel.right_px,
-                rim_px: rim,
-                surface_px: reading.surface_px,
-                floor_px: reading.floor_px,
-            });
-        }
     }
-    out
+    Parts {
+        analysis: out,
+        smoothed,
+        vessel: Some(vessel),
+        coloured,
+    }
+}
+
+impl Vessel {
+    /// The box from the rim ellipse's top to `bottom` (at least the walls'
+    /// end), px.
+    pub(crate) fn box_to(&self, bottom: f32) -> Option<[u32; 4]> {
+        Some([
+            self.left_px.max(0.0) as u32,
+            self.box_top as u32,
+            self.right_px.max(0.0) as u32,
+            bottom.max(self.walls_bottom as f32) as u32,
+        ])
+    }
+
+    /// A surface's level, % of the height from `floor_px` up to the rim.
+    pub(crate) fn level_pct(&self, surface_px: f32, floor_px: f32) -> f32 {
+        let rim = self.rim_row as f32;
+        (100.0 * (floor_px - surface_px) / (floor_px - rim).max(1.0)).clamp(0.0, 100.0)
+    }
 }
 
 #[cfg(test)]

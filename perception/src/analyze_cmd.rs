@@ -2,17 +2,13 @@
 //! image (a JSON line with `--json`), with or without an empty-container
 //! reference and a container mask.
 
-use crate::analyze::{analyze, Analysis, VesselRows, LOW_CONFIDENCE};
+use crate::analyze::{analyze, Analysis};
+use crate::analyze_reference::analyze_with_reference;
 use crate::container::Intrinsics;
 use crate::image_file::{read_image, read_mask, OwnedImage};
-use crate::{overlay, Estimator};
-use shared_types::LevelEstimate;
+use crate::overlay;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// Frames of the reference fed to the in-cell estimator: the number it
-/// averages before it has a reference.
-const REFERENCE_FEEDS: usize = 4;
 
 /// Arguments of `perception analyze`.
 #[derive(Debug, clap::Args)]
@@ -21,7 +17,8 @@ pub struct AnalyzeArgs {
     #[arg(required = true, value_name = "IMAGE")]
     pub images: Vec<PathBuf>,
     /// The same view with the container empty: the levels are then measured
-    /// by the in-cell estimator, against it.
+    /// against it (by the in-cell estimator where it finds the container,
+    /// else in the vessel `analyze` finds, row by row).
     #[arg(long, value_name = "EMPTY")]
     pub reference: Option<PathBuf>,
     /// The container's region (white = container; an outline is filled),
@@ -123,51 +120,12 @@ fn one(
             .unwrap_or_else(|| Intrinsics::d435(image.width, image.height).focal_px),
         ..Intrinsics::d435(image.width, image.height)
     };
-    let mut estimator = Estimator::new().with_intrinsics(camera);
-    for seq in 0..REFERENCE_FEEDS as u64 {
-        estimator.estimate(&reference.view(), seq, 0);
-    }
-    let estimate = estimator.estimate(&image.view(), REFERENCE_FEEDS as u64, 0);
-    Ok(of_estimate(&estimate, estimator.view()))
-}
-
-/// The in-cell estimator's answer in `analyze`'s terms.
-fn of_estimate(estimate: &LevelEstimate, view: Option<&crate::ContainerView>) -> Analysis {
-    let valid = estimate.level_valid();
-    let reason = if !estimate.container_present {
-        Some("no container seen (against the reference)")
-    } else if view.is_none() {
-        Some("no container found in the reference")
-    } else if !estimate.container_transparent {
-        Some("opaque container: its contents cannot be seen")
-    } else if estimate.confidence < LOW_CONFIDENCE {
-        Some("a faint change against the reference")
-    } else {
-        None
-    };
-    Analysis {
-        container_present: estimate.container_present,
-        container_transparent: estimate.container_transparent,
-        container_box: view.map(|v| {
-            [
-                v.left_px.max(0.0) as u32,
-                (v.rim_row_px - v.rim_half_minor_px).max(0.0) as u32,
-                v.right_px.max(0.0) as u32,
-                (v.bottom_row_px + v.bottom_half_minor_px).max(0.0) as u32,
-            ]
-        }),
-        liquid_level_pct: valid.then_some(100.0 * estimate.liquid_level),
-        foam_top_pct: (valid && estimate.foam_seen()).then_some(100.0 * estimate.foam_top_level),
-        confidence: estimate.confidence,
-        reason: reason.map(str::to_string),
-        rows: view.map(|v| VesselRows {
-            left_px: v.left_px,
-            right_px: v.right_px,
-            rim_px: v.rim_row_px,
-            surface_px: None,
-            floor_px: v.bottom_row_px,
-        }),
-    }
+    Ok(analyze_with_reference(
+        &image.view(),
+        &reference.view(),
+        mask.as_ref(),
+        camera,
+    ))
 }
 
 fn print(

@@ -11,6 +11,7 @@
 
 pub mod analyze;
 pub mod analyze_cmd;
+pub mod analyze_reference;
 mod confidence;
 pub mod container;
 pub mod estimator;

@@ -1,6 +1,7 @@
 //! Draws what `analyze` found over the image: the container's box, the
-//! rim (blue), the liquid surface (green), the floor (red), and the level
-//! in % in small built-in digits (no font dependency).
+//! rim (blue), the liquid surface (green), a head's top (white), the
+//! floor (red), and the level in % in small built-in digits (no font
+//! dependency).
 
 use crate::analyze::Analysis;
 use crate::image_file::OwnedImage;
@@ -24,6 +25,7 @@ const BOX: [u8; 3] = [255, 255, 0];
 const RIM: [u8; 3] = [0, 128, 255];
 const SURFACE: [u8; 3] = [0, 255, 0];
 const FLOOR: [u8; 3] = [255, 0, 0];
+const FOAM: [u8; 3] = [255, 255, 255];
 
 /// A copy of `image` with `analysis` drawn over it.
 pub fn draw(image: &OwnedImage, analysis: &Analysis) -> OwnedImage {
@@ -45,6 +47,9 @@ pub fn draw(image: &OwnedImage, analysis: &Analysis) -> OwnedImage {
         );
         hline(&mut out, l, r, rows.rim_px as usize, thick, RIM);
         hline(&mut out, l, r, rows.floor_px as usize, thick, FLOOR);
+        if let Some(f) = rows.foam_top_px {
+            hline(&mut out, l, r, f as usize, thick, FOAM);
+        }
         if let Some(s) = rows.surface_px {
             hline(&mut out, l, r, s as usize, thick, SURFACE);
             if let Some(level) = analysis.liquid_level_pct {
@@ -144,6 +149,7 @@ mod tests {
                 right_px: 45.0,
                 rim_px: 2.0,
                 surface_px: Some(15.0),
+                foam_top_px: None,
                 floor_px: 29.0,
             }),
         };

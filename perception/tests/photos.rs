@@ -135,3 +135,54 @@ fn analyze_background_crop_no_container_works() {
     assert!(!a.container_present, "{a:?}");
     assert!(a.reason.is_some());
 }
+
+/// `--reference` on the photos, none of which has its empty glass: given
+/// the photo itself, the container is still found (never "no container
+/// seen") and a coloured drink's level is the one without the reference,
+/// with a low confidence and the reason; given the photo with its glass
+/// painted over by the background beside it, the coloured drinks keep the
+/// goals without a reference, and every glass is found.
+#[test]
+fn analyze_real_photos_reference_stand_ins_works() {
+    use perception::photo_truth::{measure_all_against, StandIn};
+    let Some(dir) = photos() else { return };
+    let without = measure_all(&dir, false).expect("the photos read");
+    for stand_in in [StandIn::Itself, StandIn::PaintedEmpty] {
+        let all = measure_all_against(&dir, stand_in).expect("the photos read");
+        table(&format!("--reference {stand_in:?}"), &all);
+        for (m, alone) in all.iter().zip(&without) {
+            let a = &m.analysis;
+            assert!(
+                a.container_present && a.container_transparent,
+                "{}: {a:?}",
+                m.truth.file
+            );
+            assert!(a.liquid_level_pct.is_some(), "{}: {a:?}", m.truth.file);
+            if m.truth.file.starts_with("siv_") {
+                assert_eq!(
+                    a.liquid_level_pct, alone.analysis.liquid_level_pct,
+                    "{}: a coloured drink keeps its level",
+                    m.truth.file
+                );
+            }
+            if stand_in == StandIn::Itself && m.truth.file.starts_with("siv_") {
+                assert!(
+                    a.confidence < LOW_CONFIDENCE && a.reason.is_some(),
+                    "{}: {a:?}",
+                    m.truth.file
+                );
+            }
+        }
+        let coloured: Vec<Measured> = all
+            .iter()
+            .filter(|m| m.truth.file.starts_with("siv_"))
+            .cloned()
+            .collect();
+        let (mean, worst) = summary(&coloured);
+        assert!(
+            mean <= COLOURED_MEAN_PCT && worst <= COLOURED_WORST_PCT,
+            "{stand_in:?}: mean {mean:.1}, worst {worst:.1}"
+        );
+        check_unsure_when_off(&all);
+    }
+}
