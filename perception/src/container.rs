@@ -15,6 +15,9 @@ use crate::Rgb8;
 /// A horizontal gradient above this (grey levels over 2 px) is an edge, not
 /// sensor noise (about 4 sigma of a D435's noise).
 const EDGE_GREY: f32 = 12.0;
+/// `EDGE_GREY` over the summed channels (three times it), for integer
+/// sums.
+const EDGE_SUM: i32 = 3 * EDGE_GREY as i32;
 /// A wall is a column with an edge on at least this many rows.
 const WALL_MIN_ROWS: u32 = 25;
 /// Rows sampled for the wall search: every other one (a wall spans a
@@ -247,6 +250,19 @@ pub fn find_walls_in(
     search_walls(frame, columns, false, scratch)
 }
 
+/// Finds the walls, with a rim between their tops, between `columns`
+/// only: where a full search found them a frame ago (the reference's
+/// frames, gathered while the container stands still). The same search as
+/// [`find_walls`]; only the room's lines far from the container are not
+/// looked at.
+pub fn find_walls_near(
+    frame: &Rgb8,
+    columns: std::ops::Range<usize>,
+    scratch: &mut Scratch,
+) -> Option<Walls> {
+    search_walls(frame, columns, true, scratch)
+}
+
 /// Whether the walls of a known container are still where they were: an
 /// edge on most rows of the upper half of each wall line (the part between
 /// the rim and the contents' highest reach, which what is poured in does not
@@ -305,9 +321,11 @@ fn search_walls(
     scratch.column_edges.resize(w, 0);
     for y in (0..h).step_by(ROW_STEP) {
         let row = &frame.pixels[y * w * 3..(y + 1) * w * 3];
+        // Summed channels, integers: three times the grey, compared with
+        // three times the threshold (the same test, without a division).
         let grey = |x: usize| {
             let i = x * 3;
-            (f32::from(row[i]) + f32::from(row[i + 1]) + f32::from(row[i + 2])) / 3.0
+            i32::from(row[i]) + i32::from(row[i + 1]) + i32::from(row[i + 2])
         };
         // A wall's line leans a little (vertical lines converge in a
         // pitched camera's image): an edge counts for its column and both
@@ -316,7 +334,7 @@ fn search_walls(
         let (mut prev, mut here) = (grey(x_from - 1), grey(x_from));
         for x in x_from..x_to {
             let next = grey(x + 1);
-            if (next - prev).abs() > EDGE_GREY {
+            if (next - prev).abs() > EDGE_SUM {
                 for c in (x - 1).max(counted_to)..(x + 2).min(w) {
                     scratch.column_edges[c] += 1;
                 }
@@ -447,7 +465,18 @@ pub fn find_container(
     camera: &Intrinsics,
     scratch: &mut Scratch,
 ) -> Option<ContainerView> {
-    let walls = find_walls(frame, scratch)?;
+    find_container_near(frame, camera, 0..frame.width, scratch)
+}
+
+/// As [`find_container`], its walls looked for between `columns` only
+/// (where the reference's frames showed them).
+pub fn find_container_near(
+    frame: &Rgb8,
+    camera: &Intrinsics,
+    columns: std::ops::Range<usize>,
+    scratch: &mut Scratch,
+) -> Option<ContainerView> {
+    let walls = find_walls_near(frame, columns, scratch)?;
     let bottom = walls.bottom_px;
     let (left, right) = (walls.left_px, walls.right_px);
     let centre = 0.5 * (left + right);
@@ -594,10 +623,16 @@ fn wall_extent(
     let (w, h) = (frame.width, frame.height);
     scratch.rows.clear();
     scratch.rows.resize(h, false);
+    let sum = |x: usize, y: usize| {
+        let i = (y * w + x) * 3;
+        let p = &frame.pixels[i..i + 3];
+        i32::from(p[0]) + i32::from(p[1]) + i32::from(p[2])
+    };
+    let xs = columns.start.max(1)..columns.end.min(w.saturating_sub(1));
     for y in 0..h {
-        scratch.rows[y] = columns.clone().any(|x| {
-            x >= 1 && x + 1 < w && (frame.grey(x + 1, y) - frame.grey(x - 1, y)).abs() > EDGE_GREY
-        });
+        scratch.rows[y] = xs
+            .clone()
+            .any(|x| (sum(x + 1, y) - sum(x - 1, y)).abs() > EDGE_SUM);
     }
     /// Gaps of up to this many rows without an edge do not end a run.
     const GAP_ROWS: usize = 3;

@@ -3,7 +3,8 @@
 
 use crate::confidence;
 use crate::container::{
-    self, find_container, find_walls, find_walls_in, ContainerView, Intrinsics, Walls,
+    self, find_container_near, find_walls, find_walls_in, find_walls_near, ContainerView,
+    Intrinsics, Walls,
 };
 use crate::level::{self, measure_levels};
 use crate::Rgb8;
@@ -25,6 +26,13 @@ const SEARCH_MARGIN_PX: f32 = 3.0 * MOVED_PX + 8.0;
 /// reference, px: walls are found on whole columns, so one column of
 /// jitter is still.
 const STILL_PX: f32 = 1.5;
+
+/// The columns where walls seen at `walls` are looked for again.
+fn search_columns(walls: &Walls) -> std::ops::Range<usize> {
+    let from = (walls.left_px - SEARCH_MARGIN_PX).max(0.0) as usize;
+    let to = (walls.right_px + SEARCH_MARGIN_PX) as usize;
+    from..to
+}
 
 /// Turns frames into estimates.
 #[derive(Debug)]
@@ -101,12 +109,16 @@ impl Estimator {
         // Where the walls were, with room for them to move past MOVED_PX.
         let seen = match self.walls {
             Some(w) if container::walls_still_there(frame, &w, MOVED_PX) => Some(w),
-            Some(w) => {
-                let from = (w.left_px - SEARCH_MARGIN_PX).max(0.0) as usize;
-                let to = (w.right_px + SEARCH_MARGIN_PX) as usize;
-                find_walls_in(frame, from..to, &mut self.container_scratch)
-            }
-            None => find_walls(frame, &mut self.container_scratch),
+            Some(w) => find_walls_in(frame, search_columns(&w), &mut self.container_scratch),
+            // Gathering the reference: the container stands still where the
+            // last frame showed it; a full search only when none did.
+            None => match self.gathering_walls {
+                Some(g) if self.gathered > 0 => {
+                    find_walls_near(frame, search_columns(&g), &mut self.container_scratch)
+                        .or_else(|| find_walls(frame, &mut self.container_scratch))
+                }
+                _ => find_walls(frame, &mut self.container_scratch),
+            },
         };
         if self.view.is_some() && (frame.width, frame.height) != self.reference_size {
             self.reset();
@@ -186,10 +198,12 @@ impl Estimator {
         if self.gathered < REFERENCE_FRAMES {
             return;
         }
-        let n = self.gathered as u32;
+        // `gathered` is `REFERENCE_FRAMES` here: a constant divisor, which
+        // the compiler turns into a shift and vectorises.
+        const N: u32 = REFERENCE_FRAMES as u32;
         self.reference.clear();
         self.reference
-            .extend(self.gathering.iter().map(|&s| ((s + n / 2) / n) as u8));
+            .extend(self.gathering.iter().map(|&s| ((s + N / 2) / N) as u8));
         self.reference_size = (frame.width, frame.height);
         // The geometry from the averaged (less noisy) reference.
         let reference = Rgb8 {
@@ -200,7 +214,9 @@ impl Estimator {
         let camera = self
             .intrinsics
             .unwrap_or_else(|| Intrinsics::d435(frame.width, frame.height));
-        self.view = find_container(&reference, &camera, &mut self.container_scratch);
+        // Its walls are where the gathered frames showed them.
+        let columns = search_columns(seen);
+        self.view = find_container_near(&reference, &camera, columns, &mut self.container_scratch);
         self.walls = self.view.is_some().then_some(*seen);
         self.gathered = 0;
         self.gathering_walls = None;

@@ -65,12 +65,12 @@ pub fn run(
     let mut sequence = SequenceCheck::new();
     let mut refused = 0u64;
     let mut last_frame_at: Option<Instant> = None;
-    loop {
+    let ended = loop {
         if node.wait(Duration::ZERO).is_err() {
-            return Ok(Ended::Stopped);
+            break Ended::Stopped;
         }
         if last_frame_at.is_some_and(|t| t.elapsed() > CAMERA_LOST) {
-            return Ok(Ended::CameraLost);
+            break Ended::CameraLost;
         }
         if wait_wakeup(&wake_me, WAIT).map_err(|e| anyhow::anyhow!("waiting for frames: {e:?}"))?
             == Woken::Interrupted
@@ -117,11 +117,17 @@ pub fn run(
         wake_sim
             .notify_with_custom_event_id(EventId::new(wake_sim::ESTIMATE))
             .context("waking pour-sim")?;
-        // Written after the estimate is out: the cell does not wait on it.
+        // Queued for the writer thread after the estimate is out: the cell
+        // does not wait on the disk.
         if let Some(recorder) = recorder.as_mut() {
             recorder.write(&estimate)?;
         }
+    };
+    // Every queued frame written before the process says it ended.
+    if let Some(recorder) = recorder.as_mut() {
+        recorder.finish()?;
     }
+    Ok(ended)
 }
 
 /// Frame-captured to estimate-published latencies kept for the summary at
@@ -188,6 +194,9 @@ pub fn run_source(
             recorder.write(&estimate)?;
         }
     };
+    if let Some(recorder) = recorder.as_mut() {
+        recorder.finish()?;
+    }
     if !latencies_ns.is_empty() {
         latencies_ns.sort_unstable();
         let at = |q: f64| {
