@@ -21,10 +21,12 @@
 //!    where the change ends (a clear drink: the base below it looks as it
 //!    did).
 //!
-//! The reference only ever adds: when it is not the same view (the
-//! background beside the glass changed), or it shows the same contents
-//! as the image, the answer is `analyze`'s without it, and the reason
-//! says why.
+//! The reference only ever adds: a level `analyze` found without it is
+//! kept, and the reference confirms it (a better confidence) or doubts it
+//! (a lower one, with the reason); its own level is given where `analyze`
+//! saw none; a head is added. When it is not the same view (the background
+//! beside the glass changed), or it shows the same contents as the image,
+//! the answer is `analyze`'s without it, and the reason says why.
 
 use crate::analyze::{
     analyze_parts, l1, longest_run, median, Analysis, ContainerMask, Parts, Smoothed, Vessel,
@@ -62,9 +64,9 @@ const AGREE_SHARE: f32 = 0.05;
 /// saw nothing either: an empty glass (or a clear drink that changes
 /// nothing, which the reference would show).
 const EMPTY_CONFIDENCE: f32 = 0.6;
-/// A clear drink's level against the reference: at most this (the
-/// change's rows were checked on renders, never against a real photo's
-/// empty glass).
+/// A clear drink's level, or one seen only against the reference: at
+/// most this (the change's rows were checked on renders, never against a
+/// real photo's empty glass).
 const CLEAR_AGAINST_CONFIDENCE: f32 = 0.45;
 /// At most this when the image matches the reference but `analyze` sees
 /// a surface without it: the reference may not be empty.
@@ -381,18 +383,23 @@ fn combine(parts: &Parts, without: Analysis, vessel: &Vessel, change: Option<Cha
     let agrees = without
         .liquid_level_pct
         .is_some_and(|l| (l - level).abs() <= 100.0 * AGREE_SHARE);
-    // A coloured drink read confidently without the reference keeps its
-    // level (its colour's rows are the surer measurement: an empty
-    // reference that is not quite the image's view moves the change's
-    // start, not the drink's colour); the reference confirms it, a better
-    // confidence, or where the two disagree lowers it. A clear drink's
-    // faint reading gives way to the change against the reference, the
-    // measurement the reference is for.
-    if parts.coloured && without.confidence >= LOW_CONFIDENCE {
+    // A surface seen without the reference keeps its level: no photo has
+    // its empty glass, so the change's rows were checked on renders only,
+    // and an empty reference that is not quite the image's view moves the
+    // change's start, not a drink's colour or a meniscus. The reference
+    // confirms the level (a better confidence) or, where the two
+    // disagree, doubts it. Where nothing was seen without it, the change
+    // gives the level (a clear drink the background barely shows).
+    if without.rows.is_some_and(|r| r.surface_px.is_some()) {
         let foam_top_pct = change.foam_top_px.map(|f| vessel.level_pct(f, floor));
+        let cap = if parts.coloured {
+            1.0
+        } else {
+            CLEAR_AGAINST_CONFIDENCE
+        };
         return if agrees {
             Analysis {
-                confidence: change.confidence.max(without.confidence),
+                confidence: change.confidence.min(cap).max(without.confidence),
                 foam_top_pct,
                 ..without
             }
@@ -407,13 +414,13 @@ fn combine(parts: &Parts, without: Analysis, vessel: &Vessel, change: Option<Cha
             }
         };
     }
-    // A clear drink against the reference: checked on renders only (no
-    // photo has its empty glass), so never above the clear reading's cap.
+    // Nothing seen without the reference: the change's level, never above
+    // the cap (checked on renders only).
     let confidence = change.confidence.min(CLEAR_AGAINST_CONFIDENCE);
     let reason = Some(if change.confidence < LOW_CONFIDENCE {
         "a faint change against the reference"
     } else {
-        "a clear drink read from its change against the reference"
+        "a level read from the change against the reference alone"
     });
     Analysis {
         liquid_level_pct: Some(level),

@@ -137,11 +137,11 @@ fn analyze_background_crop_no_container_works() {
 }
 
 /// `--reference` on the photos, none of which has its empty glass: given
-/// the photo itself, the container is still found (never "no container
-/// seen") and a coloured drink's level is the one without the reference,
-/// with a low confidence and the reason; given the photo with its glass
-/// painted over by the background beside it, the coloured drinks keep the
-/// goals without a reference, and every glass is found.
+/// the photo itself or the photo with its glass painted over by the
+/// background beside it, the container is still found (never "no
+/// container seen"), every level is the one without the reference (never
+/// worse), any answer far off says it is unsure, and given the photo
+/// itself a coloured drink's answer says the reference is not empty.
 #[test]
 fn analyze_real_photos_reference_stand_ins_works() {
     use perception::photo_truth::{measure_all_against, StandIn};
@@ -158,13 +158,13 @@ fn analyze_real_photos_reference_stand_ins_works() {
                 m.truth.file
             );
             assert!(a.liquid_level_pct.is_some(), "{}: {a:?}", m.truth.file);
-            if m.truth.file.starts_with("siv_") {
-                assert_eq!(
-                    a.liquid_level_pct, alone.analysis.liquid_level_pct,
-                    "{}: a coloured drink keeps its level",
-                    m.truth.file
-                );
-            }
+            // Never worse than without it: a level found without the
+            // reference is kept.
+            assert_eq!(
+                a.liquid_level_pct, alone.analysis.liquid_level_pct,
+                "{}: the level without the reference is kept",
+                m.truth.file
+            );
             if stand_in == StandIn::Itself && m.truth.file.starts_with("siv_") {
                 assert!(
                     a.confidence < LOW_CONFIDENCE && a.reason.is_some(),
