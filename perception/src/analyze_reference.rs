@@ -169,11 +169,17 @@ pub fn analyze_against_reference(
         return alone;
     };
     // The glass may stand out better with liquid in it; else the empty one.
+    // (`Some`: found in the reference, whose inside says whether it is
+    // transparent.)
     let (vessel, found_in_reference) = match parts.vessel {
-        Some(v) => (v, false),
-        None => match analyze_parts(reference, mask).vessel {
-            Some(v) => (v, true),
-            None => {
+        Some(v) => (v, None),
+        None => match analyze_parts(reference, mask) {
+            Parts {
+                vessel: Some(v),
+                analysis,
+                ..
+            } => (v, Some(analysis.container_transparent)),
+            Parts { vessel: None, .. } => {
                 let mut none = parts.analysis;
                 none.reason =
                     Some("no container: nothing stands out in the image or the reference".into());
@@ -182,9 +188,9 @@ pub fn analyze_against_reference(
         },
     };
     let mut without = parts.analysis.clone();
-    if found_in_reference {
+    if let Some(transparent) = found_in_reference {
         without.container_present = true;
-        without.container_transparent = true;
+        without.container_transparent = transparent;
         without.container_box = vessel.box_to(0.0);
     }
     if view_changed(&parts.smoothed, &reference_smoothed) {
@@ -437,5 +443,92 @@ fn combine(parts: &Parts, without: Analysis, vessel: &Vessel, change: Option<Cha
             floor_px: floor,
         }),
         ..without
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plain wall over a table, `w` x `h`, with a glass's dark walls from
+    /// `rim` to `bottom` and, from `surface` down (when given), an orange
+    /// liquid; `light` is added to every pixel (another exposure).
+    fn scene(w: usize, h: usize, surface: Option<usize>, light: u8) -> Vec<u8> {
+        let (rim, bottom) = (40, 200);
+        let (left, right) = (w / 3, 2 * w / 3);
+        let mut pixels = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                let back: [u8; 3] = if y < h * 2 / 3 {
+                    [200, 200, 196]
+                } else {
+                    [150, 135, 120]
+                };
+                let inside = (rim..bottom).contains(&y) && (left..=right).contains(&x);
+                let wall = inside && (x <= left + 2 || x >= right - 2);
+                let c = if wall {
+                    [60, 60, 60]
+                } else if inside && surface.is_some_and(|s| y >= s) {
+                    [190, 90, 20]
+                } else if inside {
+                    back.map(|v| v - v / 12)
+                } else {
+                    back
+                };
+                pixels.extend(c.map(|v| v.saturating_add(light)));
+            }
+        }
+        pixels
+    }
+
+    const W: usize = 320;
+    const H: usize = 240;
+
+    fn against(image: &[u8], reference: &[u8]) -> Analysis {
+        let image = Rgb8::new(W, H, image).expect("sized");
+        let reference = Rgb8::new(W, H, reference).expect("sized");
+        analyze_with_reference(&image, &reference, None, Intrinsics::d435(W, H))
+    }
+
+    #[test]
+    fn reference_drawn_glass_confirms_level_works() {
+        let empty = scene(W, H, None, 0);
+        let full = scene(W, H, Some(120), 0);
+        let alone = crate::analyze::analyze(&Rgb8::new(W, H, &full).expect("sized"), None);
+        let a = against(&full, &empty);
+        assert!(a.container_present && a.container_transparent, "{a:?}");
+        assert_eq!(a.liquid_level_pct, alone.liquid_level_pct, "{a:?}");
+        assert!(a.confidence >= alone.confidence, "{a:?} against {alone:?}");
+        let level = a.liquid_level_pct.expect("a level");
+        assert!((level - 50.0).abs() < 3.0, "{a:?}");
+    }
+
+    #[test]
+    fn reference_same_as_empty_image_works() {
+        let empty = scene(W, H, None, 0);
+        let a = against(&empty, &empty);
+        assert!(a.container_present, "{a:?}");
+        assert_eq!(a.liquid_level_pct, Some(0.0), "{a:?}");
+        assert!(a.reason.is_some_and(|r| r.contains("empty reference")));
+    }
+
+    #[test]
+    fn reference_not_empty_doubted_works() {
+        let full = scene(W, H, Some(120), 0);
+        let a = against(&full, &full);
+        assert!(
+            a.container_present && a.confidence < LOW_CONFIDENCE,
+            "{a:?}"
+        );
+        assert!(a.reason.is_some_and(|r| r.contains("may not be empty")));
+    }
+
+    #[test]
+    fn reference_other_view_left_out_fails() {
+        let brighter = scene(W, H, None, 40);
+        let full = scene(W, H, Some(120), 0);
+        let a = against(&full, &brighter);
+        assert!(a.confidence < LOW_CONFIDENCE, "{a:?}");
+        assert!(a.reason.is_some_and(|r| r.contains("not the same view")));
     }
 }
