@@ -45,6 +45,11 @@ const REFERENCE_FEEDS: usize = 4;
 /// other light (twice a pixel's "stands out" difference: past JPEG noise
 /// and a small exposure step).
 const VIEW_CHANGED_SUM: f32 = 2.0 * DIFFER_MIN_SUM;
+/// The glass's walls in the image and in the reference within this share
+/// of its width: the same glass in the same place (a real reference of the
+/// same view puts them within a pixel or two; another glass, or the camera
+/// moved, further).
+const SAME_PLACE_SHARE: f32 = 0.01;
 /// A row changed: its change exceeds the empty rows' by this many times
 /// their spread ...
 const CHANGE_SPREADS: f32 = 4.0;
@@ -171,15 +176,24 @@ pub fn analyze_against_reference(
     // The glass may stand out better with liquid in it; else the empty one.
     // (`Some`: found in the reference, whose inside says whether it is
     // transparent.)
+    let in_reference = analyze_parts(reference, mask).vessel;
+    // Both show a glass, in other places: another glass or another view.
+    let moved = match (parts.vessel, in_reference) {
+        (Some(a), Some(b)) => !same_place(&a, &b),
+        _ => false,
+    };
     let (vessel, found_in_reference) = match parts.vessel {
         Some(v) => (v, None),
-        None => match analyze_parts(reference, mask) {
-            Parts {
-                vessel: Some(v),
-                analysis,
-                ..
-            } => (v, Some(analysis.container_transparent)),
-            Parts { vessel: None, .. } => {
+        None => match in_reference {
+            Some(v) => (
+                v,
+                Some(
+                    analyze_parts(reference, mask)
+                        .analysis
+                        .container_transparent,
+                ),
+            ),
+            None => {
                 let mut none = parts.analysis;
                 none.reason =
                     Some("no container: nothing stands out in the image or the reference".into());
@@ -193,9 +207,10 @@ pub fn analyze_against_reference(
         without.container_transparent = transparent;
         without.container_box = vessel.box_to(0.0);
     }
-    if view_changed(&parts.smoothed, &reference_smoothed) {
+    if moved || view_changed(&parts.smoothed, &reference_smoothed) {
         without.reason = Some(
-            "the reference is not the same view (the background changed): measured without it"
+            "the reference is not the same view (the background or the glass moved): measured \
+             without it"
                 .into(),
         );
         without.confidence = without.confidence.min(LOW_CONFIDENCE - 0.01);
@@ -206,6 +221,13 @@ pub fn analyze_against_reference(
     }
     let change = RowChanges::of(&parts.smoothed, &reference_smoothed, &vessel);
     combine(&parts, without, &vessel, change.read(&vessel))
+}
+
+/// The glass in the image and in the reference stand in one place: their
+/// walls within `SAME_PLACE_SHARE` of the width (at least 2 px).
+fn same_place(a: &Vessel, b: &Vessel) -> bool {
+    let tolerance = (SAME_PLACE_SHARE * a.width_px()).max(2.0);
+    (a.left_px - b.left_px).abs() <= tolerance && (a.right_px - b.right_px).abs() <= tolerance
 }
 
 fn same_size(image: &Rgb8, reference: &Rgb8) -> bool {
@@ -454,8 +476,13 @@ mod tests {
     /// `rim` to `bottom` and, from `surface` down (when given), an orange
     /// liquid; `light` is added to every pixel (another exposure).
     fn scene(w: usize, h: usize, surface: Option<usize>, light: u8) -> Vec<u8> {
+        scene_at(w, h, surface, light, 0)
+    }
+
+    /// As [`scene`], the glass `shift` px to the right.
+    fn scene_at(w: usize, h: usize, surface: Option<usize>, light: u8, shift: usize) -> Vec<u8> {
         let (rim, bottom) = (40, 200);
-        let (left, right) = (w / 3, 2 * w / 3);
+        let (left, right) = (w / 3 + shift, 2 * w / 3 + shift);
         let mut pixels = Vec::with_capacity(w * h * 3);
         for y in 0..h {
             for x in 0..w {
@@ -528,6 +555,15 @@ mod tests {
         let brighter = scene(W, H, None, 40);
         let full = scene(W, H, Some(120), 0);
         let a = against(&full, &brighter);
+        assert!(a.confidence < LOW_CONFIDENCE, "{a:?}");
+        assert!(a.reason.is_some_and(|r| r.contains("not the same view")));
+    }
+
+    #[test]
+    fn reference_glass_moved_left_out_fails() {
+        let elsewhere = scene_at(W, H, None, 0, 20);
+        let full = scene(W, H, Some(120), 0);
+        let a = against(&full, &elsewhere);
         assert!(a.confidence < LOW_CONFIDENCE, "{a:?}");
         assert!(a.reason.is_some_and(|r| r.contains("not the same view")));
     }
