@@ -1,7 +1,10 @@
-//! `pour bench pours`: a population of simulated pours (drinks x targets x
-//! seeds), run one after another, summarised as the table that goes into
-//! BENCHMARKS.md (mean and worst level error, pour time, failures) and the
-//! run's speed against real time (median and p90).
+//! `pour bench pours`: a population of simulated pours (drinks x
+//! containers x cameras x targets x seeds), run one after another,
+//! summarised as the table that goes into BENCHMARKS.md (done rate, mean
+//! and worst level error, the error in ml and in % of the target volume,
+//! spill and dribble apart, pour time) and the run's speed against real
+//! time (median and p90). `--camera all` and `--container all` take every
+//! camera and every transparent container pour-sim's data files offer.
 
 use crate::report::Summary;
 use crate::sim_pour::{self, SimPour};
@@ -11,12 +14,92 @@ use anyhow::{bail, Result};
 #[derive(Debug, Clone)]
 pub struct Population {
     pub drinks: Vec<String>,
-    pub container: String,
+    pub containers: Vec<String>,
     pub targets_pct: Vec<f64>,
     pub seeds: Vec<u64>,
     /// Draw the world's parameters with the run's seed (`--perturb SEED`).
     pub perturb: bool,
-    pub camera: Option<String>,
+    pub cameras: Vec<String>,
+}
+
+/// What pour-sim offers a population: its cameras and, for each
+/// container, its volume curve (`[level %, ml]`) and whether a pour can
+/// fill it (present and transparent).
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct Offer {
+    pub cameras: Vec<String>,
+    pub containers: Vec<OfferedContainer>,
+}
+
+/// One container of an [`Offer`].
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct OfferedContainer {
+    pub name: String,
+    pub present: bool,
+    #[serde(default)]
+    pub transparent: bool,
+    #[serde(default)]
+    pub volume_curve: Vec<[f64; 2]>,
+}
+
+impl Offer {
+    /// Asks pour-sim (`pour-sim --list --json`).
+    pub fn from_sim() -> Result<Offer> {
+        Ok(serde_json::from_str(&sim_pour::list_json()?)?)
+    }
+
+    /// `names`, with `all` replaced by every camera.
+    pub fn cameras(&self, names: &[String]) -> Vec<String> {
+        expand(names, &self.cameras)
+    }
+
+    /// `names`, with `all` replaced by every container a pour can fill.
+    pub fn containers(&self, names: &[String]) -> Vec<String> {
+        let pourable: Vec<String> = self
+            .containers
+            .iter()
+            .filter(|c| c.present && c.transparent)
+            .map(|c| c.name.clone())
+            .collect();
+        expand(names, &pourable)
+    }
+
+    /// The nominal volume at `level_pct` of `container` (its curve,
+    /// interpolated), ml; `None` for a container without one.
+    pub fn volume_ml_at(&self, container: &str, level_pct: f64) -> Option<f64> {
+        let curve = &self
+            .containers
+            .iter()
+            .find(|c| c.name == container)?
+            .volume_curve;
+        let k = curve.partition_point(|p| p[0] < level_pct);
+        match k {
+            0 => curve.first().map(|p| p[1]),
+            k if k >= curve.len() => curve.last().map(|p| p[1]),
+            k => {
+                let (a, b) = (curve[k - 1], curve[k]);
+                Some(a[1] + (b[1] - a[1]) * (level_pct - a[0]) / (b[0] - a[0]).max(1e-9))
+            }
+        }
+    }
+}
+
+/// `names` with each `all` replaced by `every`, duplicates dropped.
+fn expand(names: &[String], every: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for name in names {
+        let add: Vec<String> = if name == "all" {
+            every.to_vec()
+        } else {
+            vec![name.clone()]
+        };
+        for n in add {
+            if !out.contains(&n) {
+                out.push(n);
+            }
+        }
+    }
+    out
 }
 
 /// One row of the table: one drink and target over every seed.
@@ -24,6 +107,7 @@ pub struct Population {
 pub struct Row {
     pub drink: String,
     pub container: String,
+    pub camera: String,
     pub target_pct: f64,
     pub runs: usize,
     pub done: usize,
@@ -33,6 +117,18 @@ pub struct Row {
     pub worst_abs_error_pct: f64,
     pub mean_pour_time_s: f64,
     pub max_spill_ml: f64,
+    /// Level error in ml: the container's volume at the final level less
+    /// at the target (each run's own container, under its perturbation).
+    pub mean_abs_error_ml: f64,
+    pub worst_abs_error_ml: f64,
+    /// The same as a percentage of the target volume.
+    pub mean_abs_error_pct_of_target: f64,
+    pub worst_abs_error_pct_of_target: f64,
+    /// Spill (overflow and missed) and dribble (down the can), apart.
+    pub mean_spill_ml: f64,
+    pub mean_dribble_ml: f64,
+    pub max_dribble_ml: f64,
+    pub max_pour_time_s: f64,
 }
 
 /// Parses `1-5` or `1,3,7`.
@@ -90,42 +186,84 @@ pub fn request(
     }
 }
 
-/// Runs the population; `each` sees every summary as it comes.
-pub fn run(p: &Population, mut each: impl FnMut(&Summary)) -> Result<(Vec<Row>, Vec<f64>)> {
+/// Runs the population (`p`'s names already expanded, see [`Offer`]);
+/// `each` sees every summary, with its camera, as it comes.
+pub fn run(
+    p: &Population,
+    offer: &Offer,
+    mut each: impl FnMut(&Summary, &str),
+) -> Result<(Vec<Row>, Vec<f64>)> {
     let mut rows = Vec::new();
     let mut speed = Vec::new();
-    for drink in &p.drinks {
-        for &target in &p.targets_pct {
-            let mut summaries = Vec::new();
-            for &seed in &p.seeds {
-                let request = request(
-                    drink,
-                    &p.container,
-                    target,
-                    seed,
-                    p.camera.as_deref().unwrap_or("1"),
-                    if p.perturb { seed } else { 0 },
-                );
-                let summary = sim_pour::run(&request).map_err(|f| f.error)?;
-                speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
-                each(&summary);
-                summaries.push(summary);
+    for container in &p.containers {
+        for camera in &p.cameras {
+            for drink in &p.drinks {
+                for &target in &p.targets_pct {
+                    let mut summaries = Vec::new();
+                    for &seed in &p.seeds {
+                        let request = request(
+                            drink,
+                            container,
+                            target,
+                            seed,
+                            camera,
+                            if p.perturb { seed } else { 0 },
+                        );
+                        let summary = sim_pour::run(&request).map_err(|f| f.error)?;
+                        speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
+                        each(&summary, camera);
+                        summaries.push(summary);
+                    }
+                    rows.push(row(drink, container, camera, target, &summaries, offer));
+                }
             }
-            rows.push(row(drink, &p.container, target, &summaries));
         }
     }
     Ok((rows, speed))
 }
 
-fn row(drink: &str, container: &str, target: f64, runs: &[Summary]) -> Row {
+/// A run's level error in ml and in % of the target volume. The
+/// perturbed container is the nominal one scaled in radius and height, so
+/// its volume at any level is the nominal curve's times one factor, which
+/// the scale's volume at the final level gives.
+fn volume_error(s: &Summary, offer: &Offer) -> Option<(f64, f64)> {
+    let at_final = offer.volume_ml_at(&s.container, s.final_level_pct_scale)?;
+    let at_target = offer.volume_ml_at(&s.container, s.target_pct)?;
+    if at_target <= 0.0 {
+        return None;
+    }
+    let scale = if at_final > 1.0 {
+        s.volume_ml_scale / at_final
+    } else {
+        1.0
+    };
+    let error_ml = scale * (at_final - at_target);
+    Some((
+        error_ml.abs(),
+        100.0 * (at_final - at_target).abs() / at_target,
+    ))
+}
+
+fn row(
+    drink: &str,
+    container: &str,
+    camera: &str,
+    target: f64,
+    runs: &[Summary],
+    offer: &Offer,
+) -> Row {
     let errors: Vec<f64> = runs
         .iter()
         .map(|s| (s.final_level_pct_scale - target).abs())
         .collect();
+    let volume_errors: Vec<(f64, f64)> =
+        runs.iter().filter_map(|s| volume_error(s, offer)).collect();
     let n = runs.len().max(1) as f64;
+    let nv = volume_errors.len().max(1) as f64;
     Row {
         drink: drink.to_string(),
         container: container.to_string(),
+        camera: camera.to_string(),
         target_pct: target,
         runs: runs.len(),
         done: runs.iter().filter(|s| sim_pour::succeeded(s)).count(),
@@ -138,27 +276,44 @@ fn row(drink: &str, container: &str, target: f64, runs: &[Summary]) -> Row {
         worst_abs_error_pct: errors.iter().copied().fold(0.0, f64::max),
         mean_pour_time_s: runs.iter().map(|s| s.pour_time_s).sum::<f64>() / n,
         max_spill_ml: runs.iter().map(|s| s.spill_ml).fold(0.0, f64::max),
+        mean_abs_error_ml: volume_errors.iter().map(|e| e.0).sum::<f64>() / nv,
+        worst_abs_error_ml: volume_errors.iter().map(|e| e.0).fold(0.0, f64::max),
+        mean_abs_error_pct_of_target: volume_errors.iter().map(|e| e.1).sum::<f64>() / nv,
+        worst_abs_error_pct_of_target: volume_errors.iter().map(|e| e.1).fold(0.0, f64::max),
+        mean_spill_ml: runs.iter().map(|s| s.spill_ml).sum::<f64>() / n,
+        mean_dribble_ml: runs.iter().map(|s| s.dribble_ml).sum::<f64>() / n,
+        max_dribble_ml: runs.iter().map(|s| s.dribble_ml).fold(0.0, f64::max),
+        max_pour_time_s: runs.iter().map(|s| s.pour_time_s).fold(0.0, f64::max),
     }
 }
 
 /// The table, as Markdown.
 pub fn markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| drink | container | target % | runs | done | within 2 %, no spill | mean abs error % | worst abs error % | mean pour time s | max spill ml |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| drink | container | camera | target % | runs | done | within 2 %, no spill | mean abs error % | worst abs error % | mean / worst error ml | mean / worst error % of target | mean pour time s | max pour time s | mean / max spill ml | mean / max dribble ml |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {:.0} | {} | {} | {} | {:.2} | {:.2} | {:.1} | {:.1} |\n",
+            "| {} | {} | {} | {:.0} | {} | {} | {} | {:.2} | {:.2} | {:.1} / {:.1} | {:.2} / {:.2} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} / {:.1} |\n",
             r.drink,
             r.container,
+            r.camera,
             r.target_pct,
             r.runs,
             r.done,
             r.within_2pct,
             r.mean_abs_error_pct,
             r.worst_abs_error_pct,
+            r.mean_abs_error_ml,
+            r.worst_abs_error_ml,
+            r.mean_abs_error_pct_of_target,
+            r.worst_abs_error_pct_of_target,
             r.mean_pour_time_s,
-            r.max_spill_ml
+            r.max_pour_time_s,
+            r.mean_spill_ml,
+            r.max_spill_ml,
+            r.mean_dribble_ml,
+            r.max_dribble_ml,
         ));
     }
     out
@@ -174,6 +329,29 @@ mod tests {
         assert_eq!(parse_seeds("4,9").unwrap(), vec![4, 9]);
         assert!(parse_seeds("5-1").is_err());
         assert!(parse_seeds("x").is_err());
+    }
+
+    #[test]
+    fn offer_expands_all_works() {
+        let offer: Offer = serde_json::from_str(
+            r#"{"cameras": ["1", "2", "3"], "containers": [
+                {"name": "cup", "present": true, "transparent": true,
+                 "volume_curve": [[0.0, 0.0], [50.0, 100.0], [100.0, 200.0]]},
+                {"name": "mug", "present": true, "transparent": false},
+                {"name": "none", "present": false}]}"#,
+        )
+        .unwrap();
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(offer.cameras(&names(&["all"])), names(&["1", "2", "3"]));
+        assert_eq!(
+            offer.cameras(&names(&["2", "all"])),
+            names(&["2", "1", "3"])
+        );
+        assert_eq!(offer.containers(&names(&["all"])), names(&["cup"]));
+        assert_eq!(offer.containers(&names(&["mug"])), names(&["mug"]));
+        assert_eq!(offer.volume_ml_at("cup", 25.0), Some(50.0));
+        assert_eq!(offer.volume_ml_at("cup", 100.0), Some(200.0));
+        assert_eq!(offer.volume_ml_at("mug", 25.0), None);
     }
 
     #[test]

@@ -152,9 +152,9 @@ struct PoursArgs {
     /// Drinks, comma separated.
     #[arg(long, default_value = "coke,water", value_delimiter = ',')]
     drinks: Vec<String>,
-    /// Container.
-    #[arg(long, default_value = "cup")]
-    container: String,
+    /// Containers, comma separated; `all`: every transparent one.
+    #[arg(long, default_value = "cup", value_delimiter = ',')]
+    container: Vec<String>,
     /// Targets, % of the container's height, comma separated.
     #[arg(long, default_value = "40,60,80", value_delimiter = ',')]
     targets: Vec<f64>,
@@ -164,9 +164,10 @@ struct PoursArgs {
     /// Also draw the world's parameters from their ranges with each seed.
     #[arg(long)]
     perturb: bool,
-    /// Camera placement (see pour sim --list).
-    #[arg(long)]
-    camera: Option<String>,
+    /// Camera placements, comma separated (see pour sim --list); `all`:
+    /// every one.
+    #[arg(long, default_value = "1", value_delimiter = ',')]
+    camera: Vec<String>,
     /// Print every run's JSON summary too.
     #[arg(long)]
     each: bool,
@@ -572,23 +573,30 @@ fn bench_pours(args: PoursArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let offer = match launch::bench::Offer::from_sim() {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("pour: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
     let population = launch::bench::Population {
         drinks: args.drinks,
-        container: args.container,
+        containers: offer.containers(&args.container),
         targets_pct: args.targets,
         seeds,
         perturb: args.perturb,
-        camera: args.camera,
+        cameras: offer.cameras(&args.camera),
     };
     let each = args.each;
-    let result = launch::bench::run(&population, |s| {
+    let result = launch::bench::run(&population, &offer, |s, camera| {
         if each {
             if let Ok(text) = serde_json::to_string(s) {
                 println!("{text}");
             }
         } else {
             eprintln!(
-                "{} {} {:.0} % seed {}: {} {:.2} % in {:.1} s",
+                "{} {} camera {camera} {:.0} % seed {}: {} {:.2} % in {:.1} s",
                 s.drink,
                 s.container,
                 s.target_pct,

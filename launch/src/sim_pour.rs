@@ -208,6 +208,23 @@ pub fn list() -> Result<String> {
     Ok(String::from_utf8_lossy(&output.stdout).into_owned())
 }
 
+/// What pour-sim's data files offer, as one JSON object (`pour-sim --list
+/// --json`: drinks, containers with their volume curves, cameras).
+pub fn list_json() -> Result<String> {
+    let sim_bin = sibling(&binary_dir(), "pour-sim")?;
+    let output = Command::new(&sim_bin)
+        .args(["--list", "--json"])
+        .output()
+        .with_context(|| format!("running {}", sim_bin.display()))?;
+    if !output.status.success() {
+        bail!(
+            "pour-sim --list --json failed ({})",
+            describe(output.status)
+        );
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+}
+
 /// Runs the pour and returns its summary (the outcome says how it ended,
 /// `error` why when it was not `done`); `Failure` when no pour could run.
 pub fn run(p: &SimPour) -> std::result::Result<Summary, Failure> {

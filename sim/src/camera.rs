@@ -36,10 +36,39 @@ pub struct ImageSpec {
     pub width: u32,
     /// Image height, px.
     pub height: u32,
-    /// Focal length, px (principal point at the image centre).
+    /// Focal length the camera reports (its factory calibration), px: what
+    /// perception is told. The lens's true focal length, principal point
+    /// and distortion are in [`Lens`].
     pub focal_px: f64,
     /// Frames per second (the exposure drift runs on this clock).
     pub frame_rate_hz: f64,
+}
+
+/// How the real lens differs from the reported pinhole: the calibration's
+/// error, an off-centre principal point and radial distortion
+/// (Brown-Conrady `x_d = x (1 + k1 r^2 + k2 r^4)` on normalised image
+/// coordinates). Drawn per camera seed; nominal is the ideal pinhole.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lens {
+    /// True focal length minus the reported `image.focal_px`, px.
+    pub focal_error_px: Param,
+    /// Principal point right of the image centre, px.
+    pub principal_offset_x_px: Param,
+    /// Principal point below the image centre, px.
+    pub principal_offset_y_px: Param,
+    /// Radial distortion coefficient of r^2.
+    pub k1: Param,
+    /// Radial distortion coefficient of r^4.
+    pub k2: Param,
+}
+
+/// How long the camera and perception take.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Timing {
+    /// From a frame's exposure until its estimate is published, ms.
+    pub perception_latency_ms: Param,
 }
 
 /// Where the camera stands and looks, and how far a hand-placed tripod
@@ -142,8 +171,12 @@ pub struct CameraConfig {
     pub name: String,
     /// One line on the placement.
     pub description: String,
-    /// Sensor and lens.
+    /// Sensor and the calibration it reports.
     pub image: ImageSpec,
+    /// The lens as it really is.
+    pub lens: Lens,
+    /// Frame to estimate.
+    pub timing: Timing,
     /// Placement.
     pub pose: Pose,
     /// Light and sensor noise.
@@ -191,9 +224,12 @@ impl CameraConfig {
     }
 
     /// The camera as placed and lit under perturbation `seed`: position,
-    /// aim and roll moved within their spreads, exposure, drift and noise
-    /// drawn from their ranges (as [`Param::at_quantile`] of a uniform
-    /// draw). Every drawn value becomes the nominal value of a fixed
+    /// aim and roll moved within their spreads, exposure, drift and noise,
+    /// then the lens (focal error, principal point, distortion) and the
+    /// perception latency drawn from their ranges (as
+    /// [`Param::at_quantile`] of a uniform draw; the lens and latency come
+    /// last so that the earlier draws of a seed are those they always
+    /// were). `image.focal_px`, the calibration perception is told, stays. Every drawn value becomes the nominal value of a fixed
     /// parameter and the spreads become zero, so the result describes one
     /// set-up. Seed 0 is the nominal camera. Deterministic under the seed.
     pub fn perturbed(&self, seed: u64) -> CameraConfig {
@@ -227,7 +263,29 @@ impl CameraConfig {
         ] {
             *param = Param::fixed(param.at_quantile(rng.gen::<f64>()));
         }
+        let lens = &mut out.lens;
+        for param in [
+            &mut lens.focal_error_px,
+            &mut lens.principal_offset_x_px,
+            &mut lens.principal_offset_y_px,
+            &mut lens.k1,
+            &mut lens.k2,
+            &mut out.timing.perception_latency_ms,
+        ] {
+            *param = Param::fixed(param.at_quantile(rng.gen::<f64>()));
+        }
         out
+    }
+
+    /// The true focal length of the lens, px (nominal for an unperturbed
+    /// camera: the reported one).
+    pub fn true_focal_px(&self) -> f64 {
+        self.image.focal_px + self.lens.focal_error_px.nominal
+    }
+
+    /// The perception latency of this set-up, whole ms.
+    pub fn perception_latency_ms(&self) -> u64 {
+        self.timing.perception_latency_ms.nominal.round().max(0.0) as u64
     }
 
     fn validate(&self) -> Result<(), DataFileError> {
@@ -302,6 +360,66 @@ impl CameraConfig {
         }
         if light.noise_grey.range[0] < 0.0 || light.noise_grey.range[1] > 20.0 {
             return Err(bad("light.noise_grey", "must lie in [0, 20] grey levels"));
+        }
+        let lens = &self.lens;
+        for (key, p) in [
+            ("lens.focal_error_px", &lens.focal_error_px),
+            ("lens.principal_offset_x_px", &lens.principal_offset_x_px),
+            ("lens.principal_offset_y_px", &lens.principal_offset_y_px),
+            ("lens.k1", &lens.k1),
+            ("lens.k2", &lens.k2),
+            (
+                "timing.perception_latency_ms",
+                &self.timing.perception_latency_ms,
+            ),
+        ] {
+            if !p.is_valid() {
+                return Err(bad(key, ORDER));
+            }
+        }
+        if lens.focal_error_px.range[0]
+            .abs()
+            .max(lens.focal_error_px.range[1].abs())
+            > 0.05 * image.focal_px
+        {
+            return Err(bad(
+                "lens.focal_error_px",
+                "must stay within 5 % of image.focal_px",
+            ));
+        }
+        let half_size = [f64::from(image.width), f64::from(image.height)].map(|s| 0.1 * s);
+        for (key, p, limit) in [
+            (
+                "lens.principal_offset_x_px",
+                &lens.principal_offset_x_px,
+                half_size[0],
+            ),
+            (
+                "lens.principal_offset_y_px",
+                &lens.principal_offset_y_px,
+                half_size[1],
+            ),
+        ] {
+            if p.range[0] < -limit || p.range[1] > limit {
+                return Err(bad(key, "must stay within 10 % of the image size"));
+            }
+        }
+        // Beyond these the model's inverse (undistortion by fixed-point
+        // iteration) need not converge over the image.
+        if lens.k1.range[0] < -0.3 || lens.k1.range[1] > 0.3 {
+            return Err(bad("lens.k1", "must lie in [-0.3, 0.3]"));
+        }
+        if lens.k2.range[0] < -0.2 || lens.k2.range[1] > 0.2 {
+            return Err(bad("lens.k2", "must lie in [-0.2, 0.2]"));
+        }
+        let latency = &self.timing.perception_latency_ms;
+        if latency.range[0] < 0.0
+            || latency.range[1] > shared_types::schedule::MAX_PERCEPTION_LATENCY_MS as f64
+        {
+            return Err(bad(
+                "timing.perception_latency_ms",
+                "must lie in [0, 1000] ms (the schedule's limit)",
+            ));
         }
         let bg = &self.background;
         if !(bg.wall_distance_m.is_finite() && (0.1..=5.0).contains(&bg.wall_distance_m)) {

@@ -15,6 +15,7 @@ use serde::Deserialize;
 
 use crate::can::M3_PER_ML;
 use crate::data_files::{self, DataFileError, DataKind};
+use crate::perturb::{Knob, Param, Perturbation};
 
 const EMBEDDED: [(&str, &str); 5] = [
     ("cup", include_str!("../data/containers/cup.toml")),
@@ -52,6 +53,46 @@ struct ContainerSpec {
     profile: Vec<[f64; 2]>,
     #[serde(default)]
     graduations_ml: Vec<f64>,
+    #[serde(default)]
+    perturbation: ContainerRanges,
+}
+
+/// How far one container of a kind differs from its file's nominal one,
+/// and how it stands on the table: the `[perturbation]` table of a
+/// container file (each range with where it comes from). Without one,
+/// nothing moves.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContainerRanges {
+    /// Factor on every radius of the profile.
+    pub radius_factor: Param,
+    /// Factor on every height of the profile.
+    pub height_factor: Param,
+    /// Factor on the wall's thickness.
+    pub wall_thickness_factor: Param,
+    /// Factor on how far the tint is from white (`255 - tint`): a clearer
+    /// or a more coloured piece of the same material.
+    pub tint_strength: Param,
+    /// Where the printed marks start, deg of azimuth from the direction of
+    /// the camera, counter-clockwise seen from above (how the cup was put
+    /// down).
+    pub graduation_azimuth_deg: Param,
+}
+
+/// The marks' azimuth of a container without a `[perturbation]` table,
+/// deg: to the camera's side of the front, clear of the middle of the view.
+const DEFAULT_GRADUATION_AZIMUTH_DEG: f64 = 31.5;
+
+impl Default for ContainerRanges {
+    fn default() -> Self {
+        ContainerRanges {
+            radius_factor: Param::fixed(1.0),
+            height_factor: Param::fixed(1.0),
+            wall_thickness_factor: Param::fixed(1.0),
+            tint_strength: Param::fixed(1.0),
+            graduation_azimuth_deg: Param::fixed(DEFAULT_GRADUATION_AZIMUTH_DEG),
+        }
+    }
 }
 
 fn yes() -> bool {
@@ -73,6 +114,10 @@ pub struct Container {
     /// Height at volume `k * capacity / (len - 1)`, m.
     height_at_volume_m: Vec<f64>,
     graduations_ml: Vec<f64>,
+    /// Where a perturbation may take this container.
+    ranges: ContainerRanges,
+    /// Where the printed marks start, rad of azimuth from the camera.
+    graduation_azimuth_rad: f64,
 }
 
 impl Container {
@@ -113,7 +158,128 @@ impl Container {
             spec.tint,
             &spec.graduations_ml,
         )
+        .and_then(|c| c.with_ranges(spec.perturbation))
         .map(Some)
+    }
+
+    /// The container with `ranges` as its perturbation ranges, checked.
+    fn with_ranges(mut self, ranges: ContainerRanges) -> Result<Container, DataFileError> {
+        let bad =
+            |key, reason| DataFileError::invalid(DataKind::Container, &self.name, key, reason);
+        const ORDER: &str = "needs finite numbers with range[0] <= nominal <= range[1]";
+        for (key, p, lo, hi) in [
+            (
+                "perturbation.radius_factor",
+                ranges.radius_factor,
+                0.8,
+                1.25,
+            ),
+            (
+                "perturbation.height_factor",
+                ranges.height_factor,
+                0.8,
+                1.25,
+            ),
+            (
+                "perturbation.wall_thickness_factor",
+                ranges.wall_thickness_factor,
+                0.25,
+                4.0,
+            ),
+            ("perturbation.tint_strength", ranges.tint_strength, 0.0, 3.0),
+            (
+                "perturbation.graduation_azimuth_deg",
+                ranges.graduation_azimuth_deg,
+                -90.0,
+                90.0,
+            ),
+        ] {
+            if !p.is_valid() {
+                return Err(bad(key, ORDER));
+            }
+            if p.range[0] < lo || p.range[1] > hi {
+                return Err(match key {
+                    "perturbation.graduation_azimuth_deg" => bad(
+                        key,
+                        "must lie in [-90, 90] deg (the marks on the half facing the camera)",
+                    ),
+                    "perturbation.tint_strength" => bad(key, "must lie in [0, 3]"),
+                    "perturbation.wall_thickness_factor" => bad(key, "must lie in [0.25, 4]"),
+                    _ => bad(key, "must lie in [0.8, 1.25]"),
+                });
+            }
+        }
+        self.ranges = ranges;
+        self.graduation_azimuth_rad = ranges.graduation_azimuth_deg.nominal.to_radians();
+        Ok(self)
+    }
+
+    /// The container as it is under `perturbation`: radius, height, wall
+    /// thickness and tint drawn from the ranges of its file, the marks
+    /// turned to a drawn azimuth (the volume they mark stays, so they sit
+    /// where that volume fills to in this container). The nominal
+    /// perturbation gives the container unchanged. The ranges were checked
+    /// when the file was read, so the drawn container is valid.
+    pub fn perturbed(&self, perturbation: &Perturbation) -> Container {
+        if perturbation.is_nominal() {
+            return self.clone();
+        }
+        let r = &self.ranges;
+        let radius = perturbation.pick(Knob::ContainerRadiusFactor, &r.radius_factor);
+        let height = perturbation.pick(Knob::ContainerHeightFactor, &r.height_factor);
+        let wall = perturbation.pick(Knob::ContainerWallFactor, &r.wall_thickness_factor);
+        let tint = perturbation.pick(Knob::ContainerTintStrength, &r.tint_strength);
+        let azimuth_deg = perturbation.pick(Knob::GraduationAzimuth, &r.graduation_azimuth_deg);
+        let profile_mm: Vec<[f64; 2]> = self
+            .profile_m
+            .iter()
+            .map(|&(z, rad)| [z * 1e3 * height, (rad * 1e3 * radius).clamp(1.0, 500.0)])
+            .collect();
+        let tint_rgb = self.tint_rgb.map(|c| {
+            (255.0 - (255.0 - f64::from(c)) * tint)
+                .round()
+                .clamp(0.0, 255.0) as u8
+        });
+        // Marks beyond the drawn capacity are not printed.
+        let capacity_ml: f64 = {
+            let scale = radius * radius * height;
+            self.capacity_ml() * scale
+        };
+        let graduations_ml: Vec<f64> = self
+            .graduations_ml
+            .iter()
+            .copied()
+            .filter(|&g| g < capacity_ml)
+            .collect();
+        let built = Container::new(
+            &self.name,
+            &profile_mm,
+            (self.wall_thickness_m * 1e3 * wall).min(50.0),
+            self.bottom_thickness_m * 1e3,
+            self.transparent,
+            tint_rgb,
+            &graduations_ml,
+        );
+        match built {
+            Ok(mut c) => {
+                c.ranges = *r;
+                c.graduation_azimuth_rad = azimuth_deg.to_radians();
+                c
+            }
+            // Unreachable with checked ranges; keep the nominal container.
+            Err(_) => self.clone(),
+        }
+    }
+
+    /// The perturbation ranges of the container's file.
+    pub fn ranges(&self) -> &ContainerRanges {
+        &self.ranges
+    }
+
+    /// Where the printed marks start, rad of azimuth from the direction of
+    /// the camera (counter-clockwise seen from above).
+    pub fn graduation_azimuth_rad(&self) -> f64 {
+        self.graduation_azimuth_rad
     }
 
     /// Builds a container from its profile (`[z_mm, r_mm]`, z from 0 strictly
@@ -179,6 +345,8 @@ impl Container {
             cumulative_m3,
             height_at_volume_m: Vec::new(),
             graduations_ml: graduations_ml.to_vec(),
+            ranges: ContainerRanges::default(),
+            graduation_azimuth_rad: DEFAULT_GRADUATION_AZIMUTH_DEG.to_radians(),
         };
         // Heights at even volumes by bisection on the exact volume: slow, once.
         let mut table = Vec::with_capacity(HEIGHT_TABLE_LEN);

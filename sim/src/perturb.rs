@@ -78,14 +78,33 @@ pub enum Knob {
     FoamLiquidFraction,
     /// Sauerbrei t^2.5 coefficient.
     FoamSauerbrei,
+    /// The container's inner radius (factor on its profile's radii).
+    ContainerRadiusFactor,
+    /// The container's inner height (factor on its profile's heights).
+    ContainerHeightFactor,
+    /// The container's wall thickness (factor).
+    ContainerWallFactor,
+    /// How strongly the container's material tints (factor on 255 - tint).
+    ContainerTintStrength,
+    /// Where a measuring cup's printed marks face, deg from the camera.
+    GraduationAzimuth,
+    /// The can's mouth: open area (factor).
+    MouthAreaFactor,
+    /// The can's mouth: its lip's distance from the can's axis, offset mm.
+    MouthPositionOffset,
+    /// The grasp: the can's axis off the gripper's centre, toward the lip, mm.
+    GraspOffsetX,
+    /// The grasp: the can held higher (+) or lower in the gripper, mm.
+    GraspOffsetZ,
 }
 
 /// Number of [`Knob`]s.
-pub const KNOB_COUNT: usize = 9;
+pub const KNOB_COUNT: usize = 18;
 
 impl Knob {
     /// All knobs, in the order they are drawn (fixed: changing it changes
-    /// what every seed means).
+    /// what every seed means; new knobs go at the end, so a seed's earlier
+    /// draws stay what they were).
     pub const ALL: [Knob; KNOB_COUNT] = [
         Knob::FillFactor,
         Knob::FlowCoefficientFactor,
@@ -96,6 +115,15 @@ impl Knob {
         Knob::FoamTau,
         Knob::FoamLiquidFraction,
         Knob::FoamSauerbrei,
+        Knob::ContainerRadiusFactor,
+        Knob::ContainerHeightFactor,
+        Knob::ContainerWallFactor,
+        Knob::ContainerTintStrength,
+        Knob::GraduationAzimuth,
+        Knob::MouthAreaFactor,
+        Knob::MouthPositionOffset,
+        Knob::GraspOffsetX,
+        Knob::GraspOffsetZ,
     ];
 
     fn index(self) -> usize {
@@ -129,6 +157,40 @@ pub mod can_ranges {
     pub const CLING_FLOW_FACTOR: Param = Param {
         nominal: 1.0,
         range: [0.5, 2.0],
+    };
+    /// Mouth area. *Estimate*: the keyhole openings of 355 ml can ends
+    /// (202 and 206 ends, "large opening" ends) run from about 2.7 to
+    /// 3.6 cm^2 around the nominal 3.0.
+    pub const MOUTH_AREA_FACTOR: Param = Param {
+        nominal: 1.0,
+        range: [0.9, 1.2],
+    };
+    /// Mouth position: the lip's distance from the can's axis, offset mm.
+    /// *Estimate*: the openings of those ends sit with their outer edge
+    /// 25-29 mm from the axis (nominal 27 mm).
+    pub const MOUTH_POSITION_OFFSET_MM: Param = Param {
+        nominal: 0.0,
+        range: [-2.0, 2.0],
+    };
+}
+
+/// Ranges of the grasp: where the gripper holds the can, offsets of the
+/// can frame's pivot point, mm.
+pub mod grasp_ranges {
+    use super::Param;
+
+    /// Across the can's axis, toward the lip. *Estimate*: a Panda's
+    /// parallel fingers centre a cylinder they close on to within a few mm
+    /// (the fingers' compliance and the can's dents).
+    pub const OFFSET_X_MM: Param = Param {
+        nominal: 0.0,
+        range: [-3.0, 3.0],
+    };
+    /// Along the can's axis. *Estimate*: a can put down by hand in front of
+    /// the gripper is taken within about 1 cm of the height meant.
+    pub const OFFSET_Z_MM: Param = Param {
+        nominal: 0.0,
+        range: [-10.0, 10.0],
     };
 }
 

@@ -18,7 +18,7 @@ use crate::can::{CanGeometry, G_M_S2, M3_PER_ML};
 use crate::container::Container;
 use crate::drink::Drink;
 use crate::foam::{Foam, FoamParams};
-use crate::perturb::{can_ranges, Knob, Perturbation};
+use crate::perturb::{can_ranges, grasp_ranges, Knob, Perturbation};
 use crate::stream::{cling_fraction, fall_time_s, impact_speed_m_s, InFlight, Parcel};
 
 /// Where the wrist holds the can: the rotation axis in both frames.
@@ -164,7 +164,7 @@ impl World {
             drink,
             container,
             mut can,
-            pose,
+            mut pose,
             perturbation: p,
             in_flight_capacity,
         } = config;
@@ -184,7 +184,22 @@ impl World {
         if let Some(m) = can.mouth.as_mut() {
             m.discharge_coefficient *= flow_factor;
             m.glug_cap_ml_s *= p.pick(Knob::GlugCapFactor, &can_ranges::GLUG_CAP_FACTOR);
+            // A larger opening of the same keyhole shape: area and length.
+            let area_factor = p.pick(Knob::MouthAreaFactor, &can_ranges::MOUTH_AREA_FACTOR);
+            m.area_m2 *= area_factor;
+            m.length_m *= area_factor.sqrt();
+            m.centre_from_axis_m = (m.centre_from_axis_m
+                + 1e-3
+                    * p.pick(
+                        Knob::MouthPositionOffset,
+                        &can_ranges::MOUTH_POSITION_OFFSET_MM,
+                    ))
+            .min(can.radius_m);
         }
+        // The can sits in the gripper a little off where it was meant to:
+        // the pivot moves in the can's frame, the wrist stays where it is.
+        pose.pivot_can_m[0] += 1e-3 * p.pick(Knob::GraspOffsetX, &grasp_ranges::OFFSET_X_MM);
+        pose.pivot_can_m[1] += 1e-3 * p.pick(Knob::GraspOffsetZ, &grasp_ranges::OFFSET_Z_MM);
         let capacity_ml = can.capacity_ml();
         if !(can.fill_ml >= 0.0 && can.fill_ml <= capacity_ml) {
             return Err(WorldError::Fill {

@@ -12,9 +12,11 @@ use shared_types::{ControllerStatus, Instance, Stage, Validate};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The seed of every faulted pour, and of the pour after it.
-const EVALUATION_SEED: &str = "1000";
-const NEXT_POUR_SEED: &str = "1001";
+/// The seed of every faulted pour, and of the pour after it: tuning seeds
+/// (below 1000), since `tests/tests/faults.rs` runs this suite and no test
+/// may touch an evaluation seed.
+const FAULTED_POUR_SEED: &str = "900";
+const NEXT_POUR_SEED: &str = "901";
 
 /// The true level (fraction of the height) at which faults are injected.
 pub const INJECT_AT_LEVEL: f64 = 0.25;
@@ -332,18 +334,17 @@ pub struct CaseResult {
 }
 
 /// Runs `case` on instance `instance` (unique per run) with a coke pour on
-/// seed 1000, then a plain water 40 % on seed 1001 on the same instance.
+/// seed 900, then a plain water 40 % on seed 901 on the same instance.
 pub fn run(case: &Case, instance: &str) -> Result<CaseResult, String> {
     let report = std::env::temp_dir().join(format!("pour-fault-{instance}.json"));
     let _ = std::fs::remove_file(&report);
     let mut pour = Command::new(bin("pour"));
-    // Evaluation seeds: nothing was tuned on them.
     pour.args([
         "sim",
         "--drink",
         "coke",
         "--seed",
-        EVALUATION_SEED,
+        FAULTED_POUR_SEED,
         "--json",
     ])
     .args(["--target", &case.target_pct.to_string()])

@@ -4,8 +4,11 @@
 //! (1 kHz ticks, 60 Hz frames, camera latency), without shared memory.
 //! `frame_tamper` drives the `frame-tamper` binary: camera faults injected
 //! between pour-sim's camera and perception.
+//! `render_truth` runs perception against render truth under a perturbation
+//! seed (`examples/perception_truth.rs`).
 
 pub mod cell;
 pub mod faults;
 pub mod frame_tamper;
+pub mod render_truth;
 pub mod twin;

@@ -9,7 +9,7 @@ use perception::{Estimator, Intrinsics, Rgb8};
 use rt_control::{
     q7_from_tilt, tilt_from_q7, Controller, ControllerConfig, Inputs, Outputs, PendingEstimates,
 };
-use shared_types::schedule::{DEFAULT_PERCEPTION_LATENCY_MS, MAX_POUR_SIM_S};
+use shared_types::schedule::MAX_POUR_SIM_S;
 use shared_types::{Clock, FixedName, LevelEstimate, PourRequest, Schedule, Stage};
 use sim::arm::{Arm, POUR_JOINT};
 use sim::container::Container;
@@ -102,16 +102,21 @@ pub fn run_observed(
     mut observe: impl FnMut(&TickView),
 ) -> TwinRun {
     let drink = Drink::load(drink).expect("drink");
-    let container = Container::load(container).expect("container");
+    let perturbation = Perturbation::draw(perturb);
+    // As pour-sim draws them: the container and the camera under the same
+    // seed as the world.
+    let container = Container::load(container)
+        .expect("container")
+        .map(|c| c.perturbed(&perturbation));
     let mut wc = WorldConfig::new(drink, container.clone());
-    wc.perturbation = Perturbation::draw(perturb);
+    wc.perturbation = perturbation;
     let mut world = World::new(wc).expect("world");
     let look = container.as_ref().map(container_look);
     let camera = camera.perturbed(perturb);
     let schedule = Schedule::new(
         Clock::Lockstep,
         camera.image.frame_rate_hz,
-        DEFAULT_PERCEPTION_LATENCY_MS,
+        camera.perception_latency_ms(),
     )
     .expect("the camera file's frame rate");
     let mut renderer = Renderer::new(&camera, look.as_ref(), seed);

@@ -3,7 +3,6 @@
 
 use clap::Parser;
 use shared_types::realtime::RealtimeRequest;
-use shared_types::schedule::DEFAULT_PERCEPTION_LATENCY_MS;
 use shared_types::{Clock, Schedule};
 use sim::cell::{self, CellConfig};
 use sim::container::Container;
@@ -45,8 +44,10 @@ struct Args {
     require_rt: bool,
     /// From a frame's exposure until its estimate is published, ms (in real
     /// time: until the frame reaches perception, whose own time adds to it).
-    #[arg(long, alias = "camera-latency-ms", default_value_t = DEFAULT_PERCEPTION_LATENCY_MS)]
-    perception_latency_ms: u64,
+    /// By default the camera file's: 25 ms nominal, drawn from its range
+    /// (15-60 ms) under --perturb.
+    #[arg(long, alias = "camera-latency-ms")]
+    perception_latency_ms: Option<u64>,
     /// Camera placement (the paper's locations 1-3; see --list).
     #[arg(long, default_value = "1")]
     camera: String,
@@ -172,14 +173,16 @@ fn cell_config(args: Args) -> anyhow::Result<CellConfig> {
     let schedule = Schedule::new(
         clock,
         camera.image.frame_rate_hz,
-        args.perception_latency_ms,
+        args.perception_latency_ms
+            .unwrap_or_else(|| camera.perception_latency_ms()),
     )?;
+    let perturbation = Perturbation::draw(args.perturb);
     Ok(CellConfig {
         instance: args.instance,
         drink: Drink::load(&args.drink)?,
-        container: Container::load(&args.container)?,
+        container: Container::load(&args.container)?.map(|c| c.perturbed(&perturbation)),
         camera,
-        perturbation: Perturbation::draw(args.perturb),
+        perturbation,
         seed: args.seed,
         schedule,
         scenario: sim::scenario::Scenario::parse(&args.scenario)?,

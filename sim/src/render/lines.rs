@@ -73,16 +73,17 @@ pub(super) fn draw_lines(camera: &Pinhole, look: &ContainerLook, seen: &mut [u8]
             }
         }
     }
-    // The graduation marks, printed on the outside to the camera's side of
-    // the front (clear of the middle of the view): short arcs, every other
-    // one longer, in front of everything.
-    let toward = camera.position_m[1].atan2(camera.position_m[0]);
+    // The graduation marks, printed on the outside, starting at the
+    // container's azimuth from the camera (a perturbation turns the cup):
+    // short arcs, every other one longer, in front of everything.
+    let toward =
+        camera.position_m[1].atan2(camera.position_m[0]) + container.graduation_azimuth_rad();
     for (k, &z_m) in look.graduations_z_m().iter().enumerate() {
         let length_rad = if k % 2 == 1 { 0.40 } else { 0.25 };
         let mark = Circle {
             z_m,
             radius_m: container.radius_m_at(z_m) + container.wall_thickness_m(),
-            azimuth_rad: toward + 0.55..toward + 0.55 + length_rad,
+            azimuth_rad: toward..toward + length_rad,
             strength: 0.8,
         };
         draw_circle(camera, &mark, |index, a, _| {

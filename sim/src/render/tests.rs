@@ -348,7 +348,7 @@ fn render_graduations_printed_where_projected_works() {
         let mut renderer = Renderer::new(&camera, Some(look), 1);
         renderer.render(&coke(0.0, 0.0), &mut frame);
         // The middle of the short mark.
-        let phi = toward + 0.55 + 0.125;
+        let phi = toward + look.container().graduation_azimuth_rad() + 0.125;
         let body = look.container();
         let r = body.radius_m_at(z_m) + body.wall_thickness_m();
         let (u, v) = renderer

@@ -1,0 +1,171 @@
+//! `cargo run --release -p tests --example perception_truth -- [--seeds A-B]
+//! [--drinks a,b] [--containers a,b] [--cameras 1,2] [--failures DIR]`:
+//! perception against render truth, per drink x container x camera, on
+//! perturbation seeds A-B (default 1000-1009: evaluation seeds, nothing was
+//! tuned on them; tune on seeds below 1000). Prints BENCHMARKS.md's table:
+//! liquid level |error| p50/p95/max, foam top p95/max and the empty
+//! container's read p95/max, % of the container's height, against the
+//! goals (1.0, 2.0 and 1.0 %), and every frame past a goal (saved as a PNG
+//! in DIR when given). Cases run on every core but one's worth of threads
+//! (`PERCEPTION_TRUTH_THREADS`, default 2).
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use tests::render_truth::{self, percentile, Case, CaseErrors};
+
+fn list(args: &[String], flag: &str, default: &str) -> Vec<String> {
+    let text = args
+        .iter()
+        .position(|a| a == flag)
+        .and_then(|i| args.get(i + 1))
+        .map_or(default, String::as_str);
+    text.split(',').map(|s| s.trim().to_string()).collect()
+}
+
+fn seeds(args: &[String]) -> Result<Vec<u64>, String> {
+    let text = list(args, "--seeds", "1000-1009").join(",");
+    if let Some((a, b)) = text.split_once('-') {
+        let parse = |s: &str| {
+            s.trim()
+                .parse::<u64>()
+                .map_err(|e| format!("--seeds {text}: {e}"))
+        };
+        return Ok((parse(a)?..=parse(b)?).collect());
+    }
+    text.split(',')
+        .map(|s| s.trim().parse().map_err(|e| format!("--seeds {text}: {e}")))
+        .collect()
+}
+
+fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len().max(1) as f64
+}
+
+fn main() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seeds = seeds(&args)?;
+    let drinks = list(&args, "--drinks", "coke,sprite,mtn-dew,beer,water");
+    let containers = list(&args, "--containers", "cup,measuring-cup,bowl");
+    let cameras = list(&args, "--cameras", "1,2,3");
+    let failures_dir = args
+        .iter()
+        .position(|a| a == "--failures")
+        .and_then(|i| args.get(i + 1))
+        .map(PathBuf::from);
+    let threads: usize = std::env::var("PERCEPTION_TRUTH_THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2)
+        .max(1);
+    let mut cells = Vec::new();
+    for container in &containers {
+        for camera in &cameras {
+            for drink in &drinks {
+                cells.push((drink.clone(), container.clone(), camera.clone()));
+            }
+        }
+    }
+    let jobs: Vec<Case> = cells
+        .iter()
+        .flat_map(|(drink, container, camera)| {
+            seeds.iter().map(move |&seed| Case {
+                drink: drink.clone(),
+                container: container.clone(),
+                camera: camera.clone(),
+                seed,
+            })
+        })
+        .collect();
+    let next = Mutex::new(0usize);
+    let results: Mutex<Vec<(Case, Result<CaseErrors, String>)>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let job = {
+                    let Ok(mut k) = next.lock() else { return };
+                    let Some(job) = jobs.get(*k) else { return };
+                    *k += 1;
+                    job.clone()
+                };
+                let result = render_truth::run_case(&job, failures_dir.as_deref());
+                if let Ok(mut r) = results.lock() {
+                    r.push((job, result));
+                }
+            });
+        }
+    });
+    let results = results.into_inner().map_err(|e| e.to_string())?;
+    println!(
+        "| container | camera | drink | seeds | frames | liquid p50 % | liquid p95 % | liquid max % | foam p95 % | foam max % | empty p95 % | empty max % | invalid | past a goal | bias without foam % |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut all = CaseErrors::default();
+    let mut failures = Vec::new();
+    for (drink, container, camera) in &cells {
+        let mut cell = CaseErrors::default();
+        for (case, result) in &results {
+            if (&case.drink, &case.container, &case.camera) != (drink, container, camera) {
+                continue;
+            }
+            match result {
+                Ok(e) => {
+                    cell.liquid_pct.extend(&e.liquid_pct);
+                    cell.liquid_bias_pct.extend(&e.liquid_bias_pct);
+                    cell.foam_pct.extend(&e.foam_pct);
+                    cell.empty_pct.extend(&e.empty_pct);
+                    cell.invalid += e.invalid;
+                    cell.failures.extend(e.failures.iter().cloned());
+                }
+                Err(e) => return Err(format!("{case:?}: {e}")),
+            }
+        }
+        println!(
+            "| {container} | {camera} | {drink} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} |",
+            seeds.len(),
+            cell.liquid_pct.len() + cell.invalid,
+            percentile(&cell.liquid_pct, 0.5),
+            percentile(&cell.liquid_pct, 0.95),
+            percentile(&cell.liquid_pct, 1.0),
+            percentile(&cell.foam_pct, 0.95),
+            percentile(&cell.foam_pct, 1.0),
+            percentile(&cell.empty_pct, 0.95),
+            percentile(&cell.empty_pct, 1.0),
+            cell.invalid,
+            cell.failures.len(),
+            mean(&cell.liquid_bias_pct)
+        );
+        all.liquid_pct.extend(&cell.liquid_pct);
+        all.liquid_bias_pct.extend(&cell.liquid_bias_pct);
+        all.foam_pct.extend(&cell.foam_pct);
+        all.empty_pct.extend(&cell.empty_pct);
+        all.invalid += cell.invalid;
+        failures.extend(cell.failures);
+    }
+    println!(
+        "| all | all | all | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} |",
+        seeds.len(),
+        all.liquid_pct.len() + all.invalid,
+        percentile(&all.liquid_pct, 0.5),
+        percentile(&all.liquid_pct, 0.95),
+        percentile(&all.liquid_pct, 1.0),
+        percentile(&all.foam_pct, 0.95),
+        percentile(&all.foam_pct, 1.0),
+        percentile(&all.empty_pct, 0.95),
+        percentile(&all.empty_pct, 1.0),
+        all.invalid,
+        failures.len(),
+        mean(&all.liquid_bias_pct)
+    );
+    println!(
+        "\ngoals: liquid p95 <= {:.1} %, foam top p95 <= {:.1} %, empty read <= {:.1} % of the height",
+        render_truth::LIQUID_GOAL_PCT,
+        render_truth::FOAM_GOAL_PCT,
+        render_truth::EMPTY_GOAL_PCT
+    );
+    failures.sort();
+    for line in &failures {
+        eprintln!("past a goal: {line}");
+    }
+    Ok(())
+}
