@@ -456,13 +456,12 @@ pub fn find_container(
     // twice each: at the back and at the front of their ellipses.
     let (rim_back, rim_front) = rim_between(frame, &walls)?;
     let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
-    let Some((bottom_back, bottom_front)) = ellipse_crossings(
-        frame,
-        centre,
-        bottom - BASE_SEARCH_ABOVE_SHARE * half_width,
-        bottom + BASE_SEARCH_BELOW_SHARE * half_width,
-        false,
-    ) else {
+    let base_from = bottom - BASE_SEARCH_ABOVE_SHARE * half_width;
+    let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
+    let Some((bottom_back, bottom_front)) =
+        ellipse_crossings(frame, centre, base_from, base_to, false)
+            .or_else(|| base_behind_rim(frame, centre, rim_front, base_to))
+    else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
     };
     let (bottom_row, bottom_b) = (
@@ -683,6 +682,62 @@ fn ellipse_crossings(
     let at = |y: usize| y as f32 + 0.5 + subpixel(ridge(y - 1), ridge(y), ridge(y + 1));
     let (a, b) = (at(first.min(second)), at(first.max(second)));
     Some((a, b))
+}
+
+/// The base's crossings of the centre column when its back is hidden: a
+/// wide, shallow container (a bowl) seen from a little above shows the
+/// back of its base's ring just under the rim's front, where the rim's
+/// highlight covers it. Then only the ring's front is seen, the one dark
+/// line from below the rim's front to `to`; its back is taken at the rim's
+/// front (the highlight is about 3 px wide, so it is off by less than 2 px,
+/// and the base's row by half that). `None` when no such line is seen.
+fn base_behind_rim(frame: &Rgb8, centre_x: f32, rim_front_px: f32, to: f32) -> Option<(f32, f32)> {
+    /// The front crossing lies at least this far under the rim's front, px:
+    /// a base that is seen at all is a ring, not a line.
+    const MIN_BELOW_RIM_PX: f32 = 8.0;
+    /// The hidden back lies within this of the rim's front, px: the dark
+    /// line must not show just under the highlight (then it is not hidden,
+    /// and the two-crossing search did not find the base for another reason).
+    const HIDDEN_WITHIN_PX: f32 = 4.0;
+    let crossings = ellipse_crossings(frame, centre_x, rim_front_px - HIDDEN_WITHIN_PX, to, false);
+    if crossings.is_some() {
+        // Two lines after all, one just at the rim: not a hidden back.
+        return None;
+    }
+    let front = strongest_dark_line(frame, centre_x, rim_front_px + MIN_BELOW_RIM_PX, to)?;
+    Some((rim_front_px, front))
+}
+
+/// Row (continuous) of the strongest thin dark line crossing the centre
+/// column between rows `from` and `to`, as [`ellipse_crossings`] measures
+/// a line, or `None`.
+fn strongest_dark_line(frame: &Rgb8, centre_x: f32, from: f32, to: f32) -> Option<f32> {
+    /// As in [`ellipse_crossings`]: columns averaged either side, rows
+    /// compared above and below, the least contrast of a line.
+    const HALF_COLUMNS: usize = 2;
+    const REACH_ROWS: usize = 3;
+    const MIN_RIDGE_GREY: f32 = 6.0;
+    let xc = centre_x as usize;
+    let x0 = xc.saturating_sub(HALF_COLUMNS);
+    let x1 = (xc + HALF_COLUMNS).min(frame.width - 1);
+    let profile = |y: usize| -> f32 {
+        (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
+    };
+    let ridge = |y: usize| -> f32 {
+        let (above, here, below) = (profile(y - REACH_ROWS), profile(y), profile(y + REACH_ROWS));
+        (above - here).min(below - here)
+    };
+    let y0 = (from.max((REACH_ROWS + 1) as f32)) as usize;
+    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(REACH_ROWS + 2));
+    if y1 <= y0 + 1 {
+        return None;
+    }
+    let y = (y0..y1)
+        .map(|y| (y, ridge(y)))
+        .filter(|&(y, r)| r > MIN_RIDGE_GREY && r >= ridge(y - 1) && r >= ridge(y + 1))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(y, _)| y)?;
+    Some(y as f32 + 0.5 + subpixel(ridge(y - 1), ridge(y), ridge(y + 1)))
 }
 
 /// Peak offset of a parabola through three samples, in (-0.5, 0.5).

@@ -504,6 +504,35 @@ mod tests {
     }
 
     #[test]
+    fn camera_perturbed_lens_and_latency_keep_the_reported_focal_works() {
+        let nominal = CameraConfig::load("1").unwrap();
+        assert_eq!(nominal.true_focal_px(), nominal.image.focal_px);
+        assert_eq!(nominal.perception_latency_ms(), 25);
+        let latencies: Vec<u64> = (1..200)
+            .map(|seed| nominal.perturbed(seed).perception_latency_ms())
+            .collect();
+        assert!(latencies.iter().all(|l| (15..=60).contains(l)));
+        assert!(latencies.iter().any(|&l| l < 20) && latencies.iter().any(|&l| l > 50));
+        for seed in 1..50 {
+            let p = nominal.perturbed(seed);
+            // Perception is told the nominal calibration, whatever the lens.
+            assert_eq!(p.image.focal_px, nominal.image.focal_px);
+            assert!((p.true_focal_px() - nominal.image.focal_px).abs() <= 8.0);
+        }
+        // The lens comes after the pose and light: those draws did not move.
+        let mut no_lens = nominal.clone();
+        no_lens.lens = Lens {
+            focal_error_px: Param::fixed(0.0),
+            principal_offset_x_px: Param::fixed(0.0),
+            principal_offset_y_px: Param::fixed(0.0),
+            k1: Param::fixed(0.0),
+            k2: Param::fixed(0.0),
+        };
+        assert_eq!(no_lens.perturbed(9).pose, nominal.perturbed(9).pose);
+        assert_eq!(no_lens.perturbed(9).light, nominal.perturbed(9).light);
+    }
+
+    #[test]
     fn camera_perturbed_stays_in_ranges_works() {
         let nominal = CameraConfig::load("2").unwrap();
         assert_eq!(nominal.perturbed(0), nominal);
@@ -533,6 +562,21 @@ mod tests {
                 (p.light.drift, l.drift),
                 (p.light.drift_period_s, l.drift_period_s),
                 (p.light.noise_grey, l.noise_grey),
+                (p.lens.focal_error_px, nominal.lens.focal_error_px),
+                (
+                    p.lens.principal_offset_x_px,
+                    nominal.lens.principal_offset_x_px,
+                ),
+                (
+                    p.lens.principal_offset_y_px,
+                    nominal.lens.principal_offset_y_px,
+                ),
+                (p.lens.k1, nominal.lens.k1),
+                (p.lens.k2, nominal.lens.k2),
+                (
+                    p.timing.perception_latency_ms,
+                    nominal.timing.perception_latency_ms,
+                ),
             ] {
                 assert_eq!(drawn.range[0], drawn.range[1]);
                 assert!((param.range[0]..=param.range[1]).contains(&drawn.nominal));

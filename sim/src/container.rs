@@ -507,6 +507,55 @@ fn frustum_m3(r0: f64, r1: f64, h: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn container_perturbed_stays_in_ranges_works() {
+        let cup = Container::load("measuring-cup").unwrap().unwrap();
+        assert_eq!(cup.perturbed(&Perturbation::nominal()), cup);
+        let r = *cup.ranges();
+        let (mut azimuth_moved, mut size_moved) = (false, false);
+        for seed in 1..100 {
+            let p = cup.perturbed(&Perturbation::draw(seed));
+            assert_eq!(p, cup.perturbed(&Perturbation::draw(seed)));
+            let radius = p.rim_radius_m() / cup.rim_radius_m();
+            let height = p.inner_height_m() / cup.inner_height_m();
+            let wall = p.wall_thickness_m() / cup.wall_thickness_m();
+            let azimuth = p.graduation_azimuth_rad().to_degrees();
+            let inside =
+                |v: f64, param: Param| (param.range[0] - 1e-9..=param.range[1] + 1e-9).contains(&v);
+            assert!(
+                inside(radius, r.radius_factor),
+                "seed {seed}: radius x{radius}"
+            );
+            assert!(
+                inside(height, r.height_factor),
+                "seed {seed}: height x{height}"
+            );
+            assert!(
+                inside(wall, r.wall_thickness_factor),
+                "seed {seed}: wall x{wall}"
+            );
+            assert!(
+                inside(azimuth, r.graduation_azimuth_deg),
+                "seed {seed}: {azimuth} deg"
+            );
+            azimuth_moved |= azimuth < 0.0;
+            size_moved |= (radius - 1.0).abs() > 0.01;
+            // The marks sit where their volumes fill to in this container.
+            for &ml in p.graduations_ml() {
+                assert!(ml < p.capacity_ml());
+            }
+        }
+        assert!(azimuth_moved && size_moved);
+    }
+
+    #[test]
+    fn container_bad_perturbation_range_is_named_fails() {
+        let text = include_str!("../data/containers/cup.toml")
+            .replace("range = [0.97, 1.03] }", "range = [0.5, 1.03] }");
+        let e = Container::from_toml_str(&text).unwrap_err();
+        assert!(e.to_string().contains("perturbation.radius_factor"), "{e}");
+    }
+
     use super::*;
 
     fn load(name: &str) -> Container {

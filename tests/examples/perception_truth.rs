@@ -1,12 +1,15 @@
 //! `cargo run --release -p tests --example perception_truth -- [--seeds A-B]
-//! [--drinks a,b] [--containers a,b] [--cameras 1,2] [--failures DIR]`:
+//! [--drinks a,b] [--containers a,b] [--cameras 1,2] [--failures DIR]
+//! [--old-world]`:
 //! perception against render truth, per drink x container x camera, on
 //! perturbation seeds A-B (default 1000-1009: evaluation seeds, nothing was
 //! tuned on them; tune on seeds below 1000). Prints BENCHMARKS.md's table:
 //! liquid level |error| p50/p95/max, foam top p95/max and the empty
 //! container's read p95/max, % of the container's height, against the
 //! goals (1.0, 2.0 and 1.0 %), and every frame past a goal (saved as a PNG
-//! in DIR when given). Cases run on every core but one's worth of threads
+//! in DIR when given). `--old-world`: the same seeds' camera poses, light
+//! and noise, but the ideal lens and the nominal container (the world
+//! before issue 8), for the figures beside. Cases run on every core but one's worth of threads
 //! (`PERCEPTION_TRUTH_THREADS`, default 2).
 
 use std::path::PathBuf;
@@ -53,6 +56,7 @@ fn main() -> Result<(), String> {
         .position(|a| a == "--failures")
         .and_then(|i| args.get(i + 1))
         .map(PathBuf::from);
+    let old_world = args.iter().any(|a| a == "--old-world");
     let threads: usize = std::env::var("PERCEPTION_TRUTH_THREADS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -74,6 +78,7 @@ fn main() -> Result<(), String> {
                 container: container.clone(),
                 camera: camera.clone(),
                 seed,
+                old_world,
             })
         })
         .collect();

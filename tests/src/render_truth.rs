@@ -42,6 +42,10 @@ pub struct Case {
     pub camera: String,
     /// Perturbation seed of the camera and container, and the noise seed.
     pub seed: u64,
+    /// The world before issue 8: the camera's pose, light and noise drawn
+    /// under the seed (the same draws), but the ideal lens, the nominal
+    /// perception latency and the nominal container.
+    pub old_world: bool,
 }
 
 /// What one case gave: |error| per frame, % of the container's height.
@@ -65,16 +69,23 @@ pub struct CaseErrors {
 pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, String> {
     let drink = Drink::load(&case.drink).map_err(|e| e.to_string())?;
     let perturbation = Perturbation::draw(case.seed);
-    let container = Container::load(&case.container)
+    let nominal = Container::load(&case.container)
         .map_err(|e| e.to_string())?
-        .ok_or_else(|| format!("{} is no container", case.container))?
-        .perturbed(&perturbation);
+        .ok_or_else(|| format!("{} is no container", case.container))?;
+    let container = if case.old_world {
+        nominal
+    } else {
+        nominal.perturbed(&perturbation)
+    };
     if !container.transparent() {
         return Err(format!("{} is opaque: nothing to read", case.container));
     }
-    let camera = CameraConfig::load(&case.camera)
-        .map_err(|e| e.to_string())?
-        .perturbed(case.seed);
+    let nominal_camera = CameraConfig::load(&case.camera).map_err(|e| e.to_string())?;
+    let mut camera = nominal_camera.perturbed(case.seed);
+    if case.old_world {
+        camera.lens = nominal_camera.lens.clone();
+        camera.timing = nominal_camera.timing.clone();
+    }
     let look = container_look(&container);
     let height_m = container.inner_height_m();
     let mut renderer = Renderer::new(&camera, Some(&look), case.seed);
