@@ -102,9 +102,9 @@ fn main() -> Result<(), String> {
     });
     let results = results.into_inner().map_err(|e| e.to_string())?;
     println!(
-        "| container | camera | drink | seeds | frames | liquid p50 % | liquid p95 % | liquid max % | foam p95 % | foam max % | empty p95 % | empty max % | invalid | past a goal | bias without foam % |"
+        "| container | camera | drink | seeds | frames | liquid p50 % | liquid p95 % | liquid max % | foam p95 % | foam max % | empty p95 % | empty max % | invalid | past a goal | bias without foam % | liquid p95 without foam % |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut all = CaseErrors::default();
     let mut failures = Vec::new();
     for (drink, container, camera) in &cells {
@@ -117,6 +117,7 @@ fn main() -> Result<(), String> {
                 Ok(e) => {
                     cell.liquid_pct.extend(&e.liquid_pct);
                     cell.liquid_bias_pct.extend(&e.liquid_bias_pct);
+                    cell.clear_liquid_pct.extend(&e.clear_liquid_pct);
                     cell.foam_pct.extend(&e.foam_pct);
                     cell.empty_pct.extend(&e.empty_pct);
                     cell.invalid += e.invalid;
@@ -126,7 +127,7 @@ fn main() -> Result<(), String> {
             }
         }
         println!(
-            "| {container} | {camera} | {drink} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} |",
+            "| {container} | {camera} | {drink} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
             seeds.len(),
             cell.liquid_pct.len() + cell.invalid,
             percentile(&cell.liquid_pct, 0.5),
@@ -138,17 +139,19 @@ fn main() -> Result<(), String> {
             percentile(&cell.empty_pct, 1.0),
             cell.invalid,
             cell.failures.len(),
-            mean(&cell.liquid_bias_pct)
+            mean(&cell.liquid_bias_pct),
+            percentile(&cell.clear_liquid_pct, 0.95)
         );
         all.liquid_pct.extend(&cell.liquid_pct);
         all.liquid_bias_pct.extend(&cell.liquid_bias_pct);
+        all.clear_liquid_pct.extend(&cell.clear_liquid_pct);
         all.foam_pct.extend(&cell.foam_pct);
         all.empty_pct.extend(&cell.empty_pct);
         all.invalid += cell.invalid;
         failures.extend(cell.failures);
     }
     println!(
-        "| all | all | all | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} |",
+        "| all | all | all | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
         seeds.len(),
         all.liquid_pct.len() + all.invalid,
         percentile(&all.liquid_pct, 0.5),
@@ -160,7 +163,8 @@ fn main() -> Result<(), String> {
         percentile(&all.empty_pct, 1.0),
         all.invalid,
         failures.len(),
-        mean(&all.liquid_bias_pct)
+        mean(&all.liquid_bias_pct),
+        percentile(&all.clear_liquid_pct, 0.95)
     );
     println!(
         "\ngoals: liquid p95 <= {:.1} %, foam top p95 <= {:.1} %, empty read <= {:.1} % of the height",

@@ -52,6 +52,9 @@ pub struct Case {
 #[derive(Debug, Clone, Default)]
 pub struct CaseErrors {
     pub liquid_pct: Vec<f64>,
+    /// |error| on the frames without foam (where the liquid's own surface
+    /// shows: under a thin head perception reports the head's top for both).
+    pub clear_liquid_pct: Vec<f64>,
     /// Read less truth (signed), on the frames without foam: perception's
     /// bias where the liquid's surface itself is seen.
     pub liquid_bias_pct: Vec<f64>,
@@ -178,6 +181,7 @@ pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, 
         if has_foam {
             out.foam_pct.push(foam);
         } else {
+            out.clear_liquid_pct.push(liquid);
             out.liquid_bias_pct
                 .push(100.0 * (f64::from(e.liquid_level) - truth.liquid_level));
         }
