@@ -456,7 +456,10 @@ pub fn find_container(
     // twice each: at the back and at the front of their ellipses.
     let (rim_back, rim_front) = rim_between(frame, &walls)?;
     let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
-    let base_from = bottom - BASE_SEARCH_ABOVE_SHARE * half_width;
+    // The base lies under the rim: its back crosses the centre column at
+    // least a container's least height under the rim's back (a wide bowl's
+    // search window would otherwise reach up to the rim's own lines).
+    let base_from = (bottom - BASE_SEARCH_ABOVE_SHARE * half_width).max(rim_back + MIN_HEIGHT_PX);
     let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
     let Some((bottom_back, bottom_front)) =
         ellipse_crossings(frame, centre, base_from, base_to, false)
