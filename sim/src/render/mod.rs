@@ -1,7 +1,8 @@
 //! The camera: renders what a colour camera looking at the target container
 //! sees, RGB8, from the world's state.
 //!
-//! What a frame shows: perspective projection; the background seen through
+//! What a frame shows: perspective projection through a slightly
+//! distorted lens; the background seen through
 //! the glass walls, shifted a little by their refraction and darkened at
 //! grazing angles; a highlight on the rim and a dark ring at the base; the
 //! liquid's Beer-Lambert tint, its cylindrical-lens view of the background,
@@ -14,8 +15,10 @@
 //! - `scene`: what the camera looks at, built from the sim's data: the
 //!   container ([`ContainerLook`], the [`Container`](crate::container::Container)
 //!   itself) and what changes per frame ([`Scene`], [`scene_of`]);
-//! - `projection`: the pinhole camera (pose, rays, projection), over the
-//!   vector and cylinder arithmetic of `geometry`;
+//! - `projection`: the camera (pose, rays, projection) with its lens as it
+//!   really is (focal error, off-centre principal point, radial
+//!   distortion, drawn per camera seed), over the vector and cylinder
+//!   arithmetic of `geometry`;
 //! - `background`: the wall and the table;
 //! - `glass`: the container's walls, clear or opaque;
 //! - `contents`: the liquid and the foam in the cavity;
