@@ -150,6 +150,8 @@ pub struct CameraConfig {
     pub light: Light,
     /// Wall and table.
     pub background: Background,
+    /// The room's local light (`[lamp]`).
+    pub lamp: crate::lamp::LampSpec,
 }
 
 impl Default for CameraConfig {
@@ -279,6 +281,7 @@ impl CameraConfig {
                 "must be 0-50 mm per axis, 0-10 deg of aim and 0-5 deg of roll",
             ));
         }
+        self.lamp.validate(&self.name)?;
         let light = &self.light;
         const ORDER: &str = "needs finite numbers with range[0] <= nominal <= range[1]";
         for (key, p) in [

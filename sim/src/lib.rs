@@ -11,6 +11,7 @@ pub mod container;
 pub mod data_files;
 pub mod drink;
 pub mod foam;
+pub mod lamp;
 pub mod perturb;
 pub mod render;
 pub mod scenario;

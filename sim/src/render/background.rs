@@ -11,7 +11,7 @@ use crate::camera::{CameraConfig, TableLook, WallLook};
 
 /// Height of the table surface below the container's inner bottom, m (the
 /// glass base).
-const BASE_THICKNESS_M: f64 = 0.006;
+pub(super) const BASE_THICKNESS_M: f64 = 0.006;
 
 /// The wall and the table in the renderer's terms.
 pub(super) struct BackgroundLook {
@@ -128,7 +128,7 @@ impl BackgroundLook {
 
 /// Smooth noise in [0, 1] on a unit lattice (bilinear between hashed
 /// corners).
-fn value_noise(x: f64, y: f64) -> f64 {
+pub(super) fn value_noise(x: f64, y: f64) -> f64 {
     let (xf, yf) = (x.floor(), y.floor());
     let (fx, fy) = (x - xf, y - yf);
     let corner = |i: f64, j: f64| {

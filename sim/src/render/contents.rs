@@ -12,6 +12,7 @@
 use super::background::BackgroundLook;
 use super::geometry::{along, cylinder_hits};
 use super::scene::{Scene, LIQUID_REFERENCE_PATH_M};
+use super::surface::{self, value_noise, SurfaceLook};
 use super::truth::Seen;
 use crate::container::Container;
 
@@ -47,6 +48,14 @@ pub(super) struct CavityRay {
     /// The near half of the rim's highlight or the base's ring over it:
     /// premultiplied colour and coverage.
     pub(super) near: [f32; 4],
+    /// The pixel's column, for the lamp's change across the view.
+    pub(super) column: u16,
+    /// Share of the pixel's light that is the lamp's, 0-1.
+    pub(super) lamp_share: f32,
+    /// The foam's cells where the ray meets it (0 to 1), and how far the
+    /// foam's uneven top is moved for it (-1 to 1).
+    pub(super) foam_grain: f32,
+    pub(super) foam_top_jitter: f32,
 }
 
 /// Where a ray runs inside the cavity (radius below the inner profile,
@@ -114,7 +123,28 @@ pub(super) fn trace_cavity(
         dz: d[2] as f32,
         refracted: [0.0; 3],
         near: [0.0; 4],
+        column: 0,
+        lamp_share: 0.0,
+        foam_grain: foam_grain(along(o, d, t_in)),
+        foam_top_jitter: foam_top_jitter(along(o, d, t_out)),
     })
+}
+
+/// The foam's cells at a point of the cavity: noise on a lattice of a foam
+/// bubble's size (about 1.2 mm) over the wall it is seen against.
+fn foam_grain(p: [f64; 3]) -> f32 {
+    let azimuth_m = p[1].atan2(p[0]) * 0.035;
+    let fine = value_noise(azimuth_m / 0.0012, p[2] / 0.0012);
+    let coarse = value_noise(azimuth_m / 0.004 + 17.0, p[2] / 0.004);
+    (0.65 * fine + 0.35 * coarse) as f32
+}
+
+/// How far the foam's top is moved where a ray meets the far wall: a few
+/// lumps round the container, -1 to 1.
+fn foam_top_jitter(p: [f64; 3]) -> f32 {
+    let azimuth = p[1].atan2(p[0]);
+    let lumps = value_noise(azimuth * 1.8 + 3.0, 0.5) + 0.5 * value_noise(azimuth * 5.0, 7.5);
+    ((lumps / 1.5) * 2.0 - 1.0) as f32
 }
 
 /// The background seen along a ray that crosses the container full of
@@ -170,15 +200,20 @@ impl Cavity {
     /// Shades the liquid and foam of `scene` into the cavity's pixels of
     /// `out`, at the frame's `gain` and with its `noise`, and marks them in
     /// `mask`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn shade(
         &self,
         container: &Container,
         scene: &Scene,
+        look: &SurfaceLook,
         gain: f32,
+        column_steps: &[i16],
         noise: &[i8],
         out: &mut [u8],
         mut mask: Option<&mut [u8]>,
     ) {
+        let width = column_steps.len();
+        let calm = look.motion.calm();
         let liquid = scene.liquid_top_m.max(0.0) as f32;
         let foam = scene.foam_top_m.max(scene.liquid_top_m).max(0.0) as f32;
         let liquid_rgb = scene.liquid_rgb.map(f32::from);
@@ -188,6 +223,25 @@ impl Cavity {
         let rim_m = container.inner_height_m() as f32;
         let r_wall = container.radius_m_at(f64::from(liquid)) as f32;
         for ray in &self.rays {
+            // The ripple moves this ray's surface (where it crosses it).
+            let mut slope = 0.0;
+            let mut surface_xy = (0.0, 0.0);
+            let crosses_flat = ray.z_lo < liquid && liquid < ray.z_hi && ray.dz.abs() > 1e-4;
+            let mut liquid = liquid;
+            if crosses_flat {
+                let t_s = (liquid - ray.oz) / ray.dz;
+                surface_xy = (ray.ox + t_s * ray.dx, ray.oy + t_s * ray.dy);
+                if !calm {
+                    let (dh, s) = look.motion.at(surface_xy.0, surface_xy.1);
+                    liquid += dh;
+                    slope = s;
+                }
+            }
+            let foam = if foam > liquid {
+                surface::foam_top_m(foam, liquid, ray.foam_top_jitter)
+            } else {
+                liquid
+            };
             let in_liquid = (liquid.min(ray.z_hi) - ray.z_lo).max(0.0);
             let in_foam = (foam.min(ray.z_hi) - liquid.max(ray.z_lo)).max(0.0);
             if in_liquid <= 0.0 && in_foam <= 0.0 {
@@ -219,29 +273,49 @@ impl Cavity {
             // The meniscus: a bright line where the surface meets the wall.
             let crosses_surface = ray.z_lo < liquid && liquid < ray.z_hi;
             let mut meniscus = 0.0;
-            if crosses_surface && liquid < rim_m && ray.dz.abs() > 1e-4 && foam - liquid < 0.002 {
-                let t_s = (liquid - ray.oz) / ray.dz;
-                let x = ray.ox + t_s * ray.dx;
-                let y = ray.oy + t_s * ray.dy;
+            if crosses_flat && liquid < rim_m && foam - liquid < 0.002 {
+                let (x, y) = surface_xy;
                 let edge = ((x * x + y * y).sqrt() / r_wall - 1.0).abs();
                 meniscus = (1.0 - edge / 0.03).max(0.0) * 0.35;
             }
             // Looking down through the surface, part of the light is the
             // room reflected off it (Fresnel, Schlick's approximation):
             // a sheen over the whole surface ellipse.
+            let mut reflected = self.sky_rgb;
             let reflect = if crosses_surface && ray.dz < 0.0 {
                 let cos_i = (-ray.dz).clamp(0.0, 1.0);
-                SURFACE_R0 + (1.0 - SURFACE_R0) * (1.0 - cos_i).powi(5)
+                let fresnel = SURFACE_R0 + (1.0 - SURFACE_R0) * (1.0 - cos_i).powi(5);
+                // What the surface mirrors: the room, the lamp's glint,
+                // the arm above it; the ripple tips the mirror.
+                let mirrored = [ray.dx, ray.dy + slope, -ray.dz];
+                let g = surface::glint(mirrored, look);
+                if let Some((arm, [u0, u1, v0, v1], lighting, lamp_now)) = look.arm {
+                    let (u, v) = (i % width, i / width);
+                    if (u0..u1).contains(&u) && (v0..v1).contains(&v) {
+                        let at = [surface_xy.0, surface_xy.1, liquid].map(f64::from);
+                        let dir = mirrored.map(f64::from);
+                        if let Some(rgb) =
+                            arm.shade(at, super::geometry::normalize(dir), lighting, lamp_now)
+                        {
+                            reflected = rgb;
+                        }
+                    }
+                }
+                reflected = reflected.map(|c| c + g);
+                (fresnel * surface::sheen_factor(slope)).min(1.0)
             } else {
                 0.0
             };
+            let grain = surface::foam_grain_factor(ray.foam_grain);
+            let lit_gain = gain
+                * (1.0 + ray.lamp_share * f32::from(column_steps[usize::from(ray.column)]) / 256.0);
             for c in 0..3 {
                 let through = bg[c] * t + liquid_rgb[c] * (1.0 - t);
-                let surface = through * (1.0 - reflect) + self.sky_rgb[c] * reflect;
-                let mut value = foam_rgb[c] * a_foam + surface * (1.0 - a_foam);
+                let surface = through * (1.0 - reflect) + reflected[c] * reflect;
+                let mut value = foam_rgb[c] * grain * a_foam + surface * (1.0 - a_foam);
                 value += (255.0 - value) * meniscus;
                 value = ray.near[c] + value * (1.0 - ray.near[3]);
-                let noisy = value * gain + f32::from(noise[i * 3 + c]);
+                let noisy = value * lit_gain + f32::from(noise[i * 3 + c]);
                 out[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
             }
             if let Some(mask) = mask.as_deref_mut() {

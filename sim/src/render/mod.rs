@@ -30,22 +30,31 @@
 //! truth (levels, the surface's rows, what each pixel shows) for tests and
 //! benches. Nothing here is shared with perception: perception sees pixels.
 
+mod arm;
 mod background;
+mod bubbles;
 mod contents;
 mod geometry;
 mod glass;
+mod lighting;
 mod lines;
 mod projection;
 mod renderer;
 mod scene;
 mod sensor;
+mod splash;
 mod stream;
+mod surface;
 mod truth;
 
 #[cfg(test)]
 mod tests;
 
 pub use crate::camera::{Background, CameraConfig, ImageSpec, Light, Pose, TableLook, WallLook};
+pub use arm::{CARRY_END_TILT_RAD, CARRY_LIFT_M};
 pub use renderer::Renderer;
-pub use scene::{container_look, scene_of, ContainerLook, Scene, Stream, LIQUID_REFERENCE_PATH_M};
+pub use scene::{
+    container_look, scene_of, ArmPose, Bubbling, ContainerLook, Scene, Stream,
+    LIQUID_REFERENCE_PATH_M,
+};
 pub use truth::{FrameTruth, Seen};

@@ -7,14 +7,19 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+use super::arm::ArmSolids;
 use super::background::BackgroundLook;
+use super::bubbles::Bubbles;
 use super::contents::{refracted_background, trace_cavity, Cavity};
 use super::glass::{glass_view, through_shell, Glass};
+use super::lighting::{self, column_x_m, expose_lit, Lighting, TableShadow, GLINT_GREY};
 use super::lines::{draw_lines, over};
 use super::projection::Pinhole;
 use super::scene::{ContainerLook, Scene};
 use super::sensor::{self, Exposure, NOISE_OFFSETS};
+use super::splash::draw_crown;
 use super::stream::draw_stream;
+use super::surface::{SurfaceLook, SurfaceMotion};
 use super::truth::{frame_truth, FrameTruth, Seen};
 use crate::camera::CameraConfig;
 
@@ -40,7 +45,22 @@ pub struct Renderer {
     frame: u64,
     /// The gain of the last frame.
     last_gain: f64,
+    /// The room's lamp, the share of each pixel's light that is its own
+    /// (0-255), and its change per column this frame.
+    lighting: Lighting,
+    lamp_share: Vec<u8>,
+    column_x_m: Vec<f32>,
+    column_steps: Vec<i16>,
+    /// The arm's shadow on the table.
+    shadow: TableShadow,
+    /// The drink's bubbles, the surface's ripple, the crown's draws.
+    bubbles: Bubbles,
+    surface: SurfaceMotion,
+    splash_rng: Pcg64Mcg,
 }
+
+/// Mixed into the renderer's seed for the crown's draws.
+const SPLASH_STREAM: u64 = 0x5b1a_54c0_0c0a_0003;
 
 impl Renderer {
     /// Traces the static scene. `container` is `None` for an empty table.
@@ -50,6 +70,10 @@ impl Renderer {
         let camera = Pinhole::new(config);
         let (width, height) = (camera.width_px, camera.height_px);
         let bg = BackgroundLook::new(config, camera.focal_px);
+        let lighting = Lighting::new(&config.lamp, seed);
+        let mut lamp_share = vec![0u8; width * height];
+        let mut shadow = TableShadow::new();
+        let wall_distance_m = config.background.wall_distance_m;
         let mut base = vec![[0.0f32; 3]; width * height];
         let mut bare = vec![[0.0f32; 3]; width * height];
         let mut base_seen = vec![Seen::Background as u8; width * height];
@@ -59,10 +83,19 @@ impl Renderer {
             for u in 0..width {
                 let dir = camera.ray(u as f64 + 0.5, v as f64 + 0.5);
                 let index = v * width + u;
-                let plain = bg.colour(eye, dir);
+                // The lamp's light where the straight ray meets the room.
+                let lit = |o: [f64; 3], d: [f64; 3]| {
+                    lighting::background_point(o, d, wall_distance_m)
+                        .map(|(p, n)| (p, lighting.surface(p, n)))
+                };
+                let direct = lit(eye, dir);
+                let factor = direct.map_or(1.0, |(_, (f, _))| f);
+                let plain = bg.colour(eye, dir).map(|c| c * factor);
                 bare[index] = plain;
                 base[index] = plain;
+                let mut seen_at = direct;
                 let Some(look) = container else {
+                    record_light(&mut lamp_share, &mut shadow, index, seen_at);
                     continue;
                 };
                 let body = look.container();
@@ -75,16 +108,21 @@ impl Renderer {
                     }
                     Glass::Clear(keep) => {
                         let (o, d) = through_shell(body, eye, dir).unwrap_or((eye, dir));
-                        base[index] = bg.colour(o, d).map(|c| c * keep);
+                        seen_at = lit(o, d);
+                        let factor = seen_at.map_or(1.0, |(_, (f, _))| f);
+                        base[index] = bg.colour(o, d).map(|c| c * keep * factor);
                         base_seen[index] = Seen::Container as u8;
-                        keep
+                        keep * factor
                     }
                 };
+                record_light(&mut lamp_share, &mut shadow, index, seen_at);
                 if let Some(mut ray) = trace_cavity(body, eye, dir, index as u32) {
                     // What the glass does to the light applies to the
                     // refracted view as well.
                     let seen = refracted_background(&bg, body, eye, dir, &ray);
                     ray.refracted = seen.map(|c| c * keep);
+                    ray.column = u as u16;
+                    ray.lamp_share = f32::from(lamp_share[index]) / 255.0;
                     rays.push(ray);
                 }
             }
@@ -143,6 +181,14 @@ impl Renderer {
             frame_period_s: 1.0 / config.image.frame_rate_hz,
             frame: 0,
             last_gain: exposure.base,
+            lighting,
+            lamp_share,
+            column_x_m: column_x_m(&camera),
+            column_steps: vec![0; width],
+            shadow,
+            bubbles: Bubbles::new(seed),
+            surface: SurfaceMotion::new(),
+            splash_rng: Pcg64Mcg::seed_from_u64(seed ^ SPLASH_STREAM),
         }
     }
 
@@ -211,6 +257,7 @@ impl Renderer {
             return;
         }
         let gain_wanted = scene.exposure_gain * self.exposure_at(self.frame);
+        let time_s = self.frame as f64 * self.frame_period_s;
         self.frame += 1;
         let step = sensor::gain_step(gain_wanted);
         let gain = sensor::step_gain(step);
@@ -225,7 +272,22 @@ impl Renderer {
         } else {
             &self.bare_u8
         };
-        sensor::expose(image, noise, step, &mut out[..n * 3]);
+        self.lighting
+            .column_steps(time_s, &self.column_x_m, &mut self.column_steps);
+        if self.column_steps.iter().all(|&s| s == 0) {
+            sensor::expose(image, noise, step, &mut out[..n * 3]);
+        } else {
+            expose_lit(
+                image,
+                noise,
+                step,
+                &self.lamp_share,
+                &self.column_steps,
+                &mut out[..n * 3],
+            );
+        }
+        let lamp_now = self.lighting.lamp_now(time_s, 0.0) as f32;
+        let arm = scene.arm.map(|pose| ArmSolids::at(&pose, scene.liquid_rgb));
         if let Some(mask) = mask.as_deref_mut() {
             if look.is_some() {
                 mask[..n].copy_from_slice(&self.base_seen);
@@ -234,9 +296,44 @@ impl Renderer {
             }
         }
         if let Some(look) = look {
+            let container = look.container();
+            self.surface.advance(scene, time_s);
+            self.bubbles.advance(container, scene, self.frame_period_s);
+            let liquid_m = scene.liquid_top_m.max(0.0);
+            let to_lamp = self
+                .lighting
+                .to_lamp([0.0, 0.0, liquid_m])
+                .map(|c| c as f32);
+            let mirror = arm.as_ref().and_then(|solids| {
+                solids
+                    .screen_rect(&self.camera, Some(liquid_m))
+                    .map(|rect| (solids, rect, &self.lighting, lamp_now))
+            });
+            let surface = SurfaceLook {
+                motion: &self.surface,
+                to_lamp,
+                glint_grey: GLINT_GREY * self.lighting.share() as f32 * lamp_now,
+                arm: mirror,
+            };
             self.cavity.shade(
-                look.container(),
+                container,
                 scene,
+                &surface,
+                gain,
+                &self.column_steps,
+                noise,
+                out,
+                mask.as_deref_mut(),
+            );
+            self.bubbles.draw(&self.camera, container, scene, gain, out);
+        }
+        if let Some(solids) = &arm {
+            self.shadow
+                .apply(solids, &self.lighting, f64::from(lamp_now), out);
+            solids.draw(
+                &self.camera,
+                &self.lighting,
+                lamp_now,
                 gain,
                 noise,
                 out,
@@ -245,7 +342,43 @@ impl Renderer {
         }
         if let Some(stream) = scene.stream {
             let streaks = [0; 3].map(|_| self.rng.gen::<f32>() * std::f32::consts::TAU);
-            draw_stream(&self.camera, &stream, scene, gain, streaks, out, mask);
+            draw_stream(
+                &self.camera,
+                &stream,
+                scene,
+                gain,
+                streaks,
+                out,
+                mask.as_deref_mut(),
+            );
+            if look.is_some() {
+                draw_crown(
+                    &self.camera,
+                    &stream,
+                    scene,
+                    gain,
+                    &mut self.splash_rng,
+                    out,
+                    mask,
+                );
+            }
         }
+    }
+}
+
+/// Notes what pixel `index` sees of the lamp: its share of the light, and
+/// the table point the arm's shadow may fall on.
+fn record_light(
+    lamp_share: &mut [u8],
+    shadow: &mut TableShadow,
+    index: usize,
+    seen_at: Option<([f64; 3], (f32, f32))>,
+) {
+    let Some((p, (_, share))) = seen_at else {
+        return;
+    };
+    lamp_share[index] = (share.clamp(0.0, 1.0) * 255.0).round() as u8;
+    if p[2] < 0.0 {
+        shadow.add(index, p[0], p[1], share);
     }
 }

@@ -60,6 +60,56 @@ pub struct Stream {
     pub width_m: f64,
 }
 
+/// The can in the gripper, as the arm holds it: joint 7's tilt and where
+/// the wrist holds the can (the sim's arm and pose, [`crate::world::PourPose`]),
+/// and the can's size. The renderer draws the can, the gripper and the
+/// forearm from it ([`super::arm`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmPose {
+    /// The can's tilt from vertical, rad (joint 7 from upright).
+    pub tilt_rad: f64,
+    /// The wrist's rotation axis in the world (x, z) and in the can frame
+    /// (x toward the lip, z from the inner bottom), m.
+    pub pivot_world_m: [f64; 2],
+    pub pivot_can_m: [f64; 2],
+    /// The can's radius and height, m.
+    pub can_radius_m: f64,
+    pub can_height_m: f64,
+}
+
+/// The drink's bubbles, from its data file (`[bubbles]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bubbling {
+    /// Bubbles released per second per ml of liquid in the container.
+    pub rate_per_ml_s: f64,
+    /// Diameter of a rising bubble, m.
+    pub diameter_m: f64,
+    /// How bright a bubble stands out against the liquid, 0 to 1.
+    pub visibility: f64,
+}
+
+impl Bubbling {
+    /// No bubbles (a still drink).
+    pub const NONE: Bubbling = Bubbling {
+        rate_per_ml_s: 0.0,
+        diameter_m: 0.0,
+        visibility: 0.0,
+    };
+
+    /// The bubbles of `drink` at their nominal values (none unless it is
+    /// carbonated).
+    pub fn of_drink(drink: &Drink) -> Bubbling {
+        if !drink.carbonated {
+            return Bubbling::NONE;
+        }
+        Bubbling {
+            rate_per_ml_s: drink.bubbles.rate_per_ml_s.nominal.max(0.0),
+            diameter_m: drink.bubbles.diameter_mm.nominal.max(0.0) * 1e-3,
+            visibility: drink.bubbles.visibility.clamp(0.0, 1.0),
+        }
+    }
+}
+
 /// What changes from frame to frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scene {
@@ -81,6 +131,10 @@ pub struct Scene {
     /// Extra gain on the whole frame (1 = none), on top of the camera's
     /// own exposure and its drift.
     pub exposure_gain: f64,
+    /// The can, gripper and forearm, `None` with no arm in the cell.
+    pub arm: Option<ArmPose>,
+    /// The drink's bubbles.
+    pub bubbles: Bubbling,
 }
 
 impl Scene {
@@ -96,6 +150,8 @@ impl Scene {
             foam_rgb: drink.foam_colour,
             stream,
             exposure_gain: 1.0,
+            arm: None,
+            bubbles: Bubbling::of_drink(drink),
         }
     }
 }
@@ -119,5 +175,13 @@ pub fn scene_of(world: &World) -> Scene {
             width_m: stream.width_m.max(0.0008),
         }),
         exposure_gain: 1.0,
+        arm: Some(ArmPose {
+            tilt_rad: world.tilt_rad(),
+            pivot_world_m: world.pose().pivot_world_m,
+            pivot_can_m: world.pose().pivot_can_m,
+            can_radius_m: world.can().radius_m,
+            can_height_m: world.can().height_m,
+        }),
+        bubbles: Bubbling::of_drink(drink),
     }
 }

@@ -22,8 +22,11 @@ pub enum Seen {
     Liquid = 2,
     /// A ray that meets foam.
     Foam = 3,
-    /// The falling stream, in front of everything.
+    /// The falling stream (and its crown where it lands), in front of
+    /// everything.
     Stream = 4,
+    /// The can, the gripper or the forearm.
+    Arm = 5,
 }
 
 impl Seen {
@@ -35,6 +38,7 @@ impl Seen {
             Seen::Liquid,
             Seen::Foam,
             Seen::Stream,
+            Seen::Arm,
         ]
         .into_iter()
         .find(|s| *s as u8 == b)
