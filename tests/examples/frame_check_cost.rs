@@ -8,7 +8,7 @@ use perception::frame_check::fingerprint;
 use perception::{Estimator, FrameCheck, Rgb8};
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{container_look, CameraConfig, Renderer, Scene};
+use sim::render::{container_look, Bubbling, CameraConfig, Renderer, Scene};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -38,6 +38,8 @@ fn main() {
             foam_rgb: drink.foam_colour,
             stream: None,
             exposure_gain: 1.0,
+            arm: None,
+            bubbles: Bubbling::NONE,
         };
         renderer.render(&scene, &mut pixels);
         let image = Rgb8::new(w, h, &pixels).expect("size");

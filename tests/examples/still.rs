@@ -5,7 +5,7 @@
 use perception::{Estimator, Rgb8};
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{container_look, CameraConfig, Renderer, Scene};
+use sim::render::{container_look, Bubbling, CameraConfig, Renderer, Scene};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -43,6 +43,8 @@ fn main() {
         foam_rgb: drink.foam_colour,
         stream: None,
         exposure_gain: 1.0,
+        arm: None,
+        bubbles: Bubbling::NONE,
     };
     let mut estimator = Estimator::new();
     for seq in 0..5 {

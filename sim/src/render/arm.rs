@@ -49,6 +49,7 @@ const AMBIENT_SHARE: f32 = 0.45;
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Part {
     Can,
+    Label,
     Gripper,
     Forearm,
 }
@@ -78,6 +79,11 @@ pub(super) struct ArmSolids {
     forearm: Cylinder,
     /// The label band's colour (the drink's).
     label_rgb: [f32; 3],
+    /// The tilt the solids are at, rad.
+    tilt_rad: f64,
+    /// Bounding spheres of the can, the gripper and the forearm: centre,
+    /// radius squared.
+    bounds: [([f64; 3], f64); 3],
 }
 
 /// Where a ray meets the arm: distance, unit normal, the solid and the
@@ -134,7 +140,29 @@ impl ArmSolids {
                 radius_m: FOREARM_RADIUS_M,
             },
             label_rgb: label_rgb.map(|c| f32::from(c) * 0.8),
+            tilt_rad: pose.tilt_rad,
+            bounds: [([0.0; 3], 0.0); 3],
         }
+        .bounded()
+    }
+
+    fn bounded(mut self) -> ArmSolids {
+        let rod = |c: &Cylinder| {
+            let centre = [0, 1, 2].map(|i| c.base[i] + 0.5 * c.length_m * c.axis[i]);
+            let r = (0.25 * c.length_m * c.length_m + c.radius_m * c.radius_m).sqrt();
+            (centre, r * r)
+        };
+        let g = &self.gripper;
+        let half = g.half_m;
+        self.bounds = [
+            rod(&self.can),
+            (
+                g.centre,
+                half[0] * half[0] + half[1] * half[1] + half[2] * half[2],
+            ),
+            rod(&self.forearm),
+        ];
+        self
     }
 
     fn first_hit(&self, o: [f64; 3], d: [f64; 3]) -> Option<Hit> {
@@ -146,9 +174,22 @@ impl ArmSolids {
                 }
             }
         };
-        keep(self.can.hit(o, d, Part::Can));
-        keep(self.gripper.hit(o, d));
-        keep(self.forearm.hit(o, d, Part::Forearm));
+        // A ray that misses a solid's bounding sphere misses the solid.
+        let near = |k: usize| {
+            let (c, r2) = self.bounds[k];
+            let w = sub(c, o);
+            let along = dot(w, d);
+            dot(w, w) - along * along <= r2
+        };
+        if near(0) {
+            keep(self.can.hit(o, d, Part::Can));
+        }
+        if near(1) {
+            keep(self.gripper.hit(o, d));
+        }
+        if near(2) {
+            keep(self.forearm.hit(o, d, Part::Forearm));
+        }
         best
     }
 
@@ -195,16 +236,16 @@ impl ArmSolids {
             .fold(0.0, f64::max)
     }
 
-    /// The arm's colour where a ray from `o` along `d` meets it, lit by
-    /// `lighting` at `lamp_now` of its nominal light, or `None` if it
-    /// misses.
-    pub(super) fn shade(
+    /// The solid a ray from `o` along unit `d` meets and its colour there,
+    /// lit by `lighting` at `lamp_now` of its nominal light, or `None` if
+    /// it misses.
+    fn sample(
         &self,
         o: [f64; 3],
         d: [f64; 3],
         lighting: &Lighting,
         lamp_now: f32,
-    ) -> Option<[f32; 3]> {
+    ) -> Option<(Part, [f32; 3])> {
         let hit = self.first_hit(o, d)?;
         let p = [0, 1, 2].map(|i| o[i] + hit.t * d[i]);
         let l = lighting.to_lamp(p);
@@ -213,7 +254,7 @@ impl ArmSolids {
         let lit = AMBIENT_SHARE + (1.0 - AMBIENT_SHARE) * share * 2.0 * lambert * lamp_now;
         let (rgb, shine) = match hit.part {
             Part::Can if (0.18..0.82).contains(&hit.along) => (self.label_rgb, 0.25),
-            Part::Can => (CAN_RGB, 0.8),
+            Part::Can | Part::Label => (CAN_RGB, 0.8),
             Part::Gripper => (GRIPPER_RGB, 0.1),
             Part::Forearm => (FOREARM_RGB, 0.2),
         };
@@ -221,11 +262,16 @@ impl ArmSolids {
         let dn = dot(d, hit.normal);
         let mirrored = [0, 1, 2].map(|i| d[i] - 2.0 * dn * hit.normal[i]);
         let spec = (dot(mirrored, l).max(0.0) as f32).powi(24) * shine * 255.0 * lamp_now;
-        Some(rgb.map(|c| c * lit + spec))
+        // The label's edge: a solid of its own for the blocks.
+        let part = match hit.part {
+            Part::Can if (0.18..0.82).contains(&hit.along) => Part::Label,
+            other => other,
+        };
+        Some((part, rgb.map(|c| c * lit + spec)))
     }
 
     /// Every corner of the solids' bounding boxes, world m.
-    fn corners(&self) -> [[f64; 3]; 24] {
+    pub(super) fn corners(&self) -> [[f64; 3]; 24] {
         let mut out = [[0.0; 3]; 24];
         let mut k = 0;
         for cyl in [&self.can, &self.forearm] {
@@ -289,38 +335,181 @@ impl ArmSolids {
         ];
         (rect[0] < rect[1] && rect[2] < rect[3]).then_some(rect)
     }
+}
 
-    /// Draws the arm over `out` at the frame's `gain` with its `noise`,
-    /// antialiased at its edges by four rays a pixel there, and marks it in
-    /// `mask`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn draw(
-        &self,
+/// Side of the blocks the arm is traced in: a block whose four corners
+/// show the same solid is filled between them, one whose corners all miss
+/// is skipped, the rest are traced pixel by pixel.
+const BLOCK_PX: usize = 4;
+
+/// The arm drawn into the image's rectangle it may cover, once a frame:
+/// its colour at unit gain where it is seen, or nothing. Straight, for the
+/// frame; mirrored in the liquid's surface, for the cavity's shading.
+pub(super) struct ArmLayer {
+    /// Columns and rows covered (end exclusive); empty when out of view.
+    pub(super) rect: [usize; 4],
+    /// Colour per pixel of `rect`, row by row; `None` where the arm is not.
+    rgb: Vec<Option<[f32; 3]>>,
+    /// The corners' samples of the blocks.
+    corners: Vec<Option<(Part, [f32; 3])>>,
+    /// What the layer was last traced for: the tilt, the mirror's height
+    /// and the lamp's light.
+    traced_for: Option<(f64, f64, f32)>,
+}
+
+/// A layer is traced again when the tilt has moved by more than this, rad
+/// (the can's far end moves by under half a pixel at 30 cm)...
+const RETRACE_TILT_RAD: f64 = 0.0015;
+/// ... or the mirror's height by more than this, m ...
+const RETRACE_MIRROR_M: f64 = 0.0002;
+/// ... or the lamp's light by more than this share.
+const RETRACE_LAMP: f32 = 0.01;
+
+impl ArmLayer {
+    /// A layer for images of `width` x `height` px (allocated once).
+    pub(super) fn new(width: usize, height: usize) -> ArmLayer {
+        let nodes = (width / BLOCK_PX + 2) * (height / BLOCK_PX + 2);
+        ArmLayer {
+            rect: [0; 4],
+            rgb: Vec::with_capacity(width * height),
+            corners: Vec::with_capacity(nodes),
+            traced_for: None,
+        }
+    }
+
+    /// Traces `arm` as `camera` sees it, or its mirror image in a level
+    /// surface at `mirror_z_m`, within the image rectangle `within`; keeps
+    /// the last tracing while the arm, the mirror and the lamp have hardly
+    /// moved. Does not allocate.
+    pub(super) fn trace(
+        &mut self,
+        arm: &ArmSolids,
         camera: &Pinhole,
         lighting: &Lighting,
         lamp_now: f32,
+        mirror_z_m: Option<f64>,
+        within: [usize; 4],
+    ) {
+        let key = (arm.tilt_rad, mirror_z_m.unwrap_or(0.0), lamp_now);
+        if let Some((tilt, z, lamp)) = self.traced_for {
+            if (tilt - key.0).abs() < RETRACE_TILT_RAD
+                && (z - key.1).abs() < RETRACE_MIRROR_M
+                && (lamp - key.2).abs() < RETRACE_LAMP
+            {
+                return;
+            }
+        }
+        self.traced_for = Some(key);
+        self.rgb.clear();
+        self.corners.clear();
+        let Some(rect) = arm.screen_rect(camera, mirror_z_m) else {
+            self.rect = [0; 4];
+            return;
+        };
+        let rect = [
+            rect[0].max(within[0]),
+            rect[1].min(within[1]),
+            rect[2].max(within[2]),
+            rect[3].min(within[3]),
+        ];
+        if rect[0] >= rect[1] || rect[2] >= rect[3] {
+            self.rect = [0; 4];
+            return;
+        }
+        self.rect = rect;
+        let [u0, u1, v0, v1] = rect;
+        let mut eye = camera.position_m;
+        if let Some(z) = mirror_z_m {
+            eye[2] = 2.0 * z - eye[2];
+        }
+        let sample = |u: usize, v: usize| {
+            let mut d = camera.ray(u as f64 + 0.5, v as f64 + 0.5);
+            if mirror_z_m.is_some() {
+                d[2] = -d[2];
+            }
+            arm.sample(eye, d, lighting, lamp_now)
+        };
+        let (cols, rows) = (
+            (u1 - u0).div_ceil(BLOCK_PX) + 1,
+            (v1 - v0).div_ceil(BLOCK_PX) + 1,
+        );
+        for j in 0..rows {
+            for i in 0..cols {
+                self.corners
+                    .push(sample(u0 + i * BLOCK_PX, v0 + j * BLOCK_PX));
+            }
+        }
+        self.rgb.resize((u1 - u0) * (v1 - v0), None);
+        let w = u1 - u0;
+        for j in 0..rows - 1 {
+            for i in 0..cols - 1 {
+                let c = [
+                    self.corners[j * cols + i],
+                    self.corners[j * cols + i + 1],
+                    self.corners[(j + 1) * cols + i],
+                    self.corners[(j + 1) * cols + i + 1],
+                ];
+                if c.iter().all(Option::is_none) {
+                    continue;
+                }
+                let same = c
+                    .iter()
+                    .all(|x| x.is_some_and(|(p, _)| Some(p) == c[0].map(|(p, _)| p)));
+                for dv in 0..BLOCK_PX {
+                    let v = v0 + j * BLOCK_PX + dv;
+                    if v >= v1 {
+                        break;
+                    }
+                    for du in 0..BLOCK_PX {
+                        let u = u0 + i * BLOCK_PX + du;
+                        if u >= u1 {
+                            break;
+                        }
+                        let value = match c {
+                            [Some(a), Some(b), Some(cc), Some(d)] if same => {
+                                let (fx, fy) =
+                                    (du as f32 / BLOCK_PX as f32, dv as f32 / BLOCK_PX as f32);
+                                Some([0, 1, 2].map(|k| {
+                                    (a.1[k] * (1.0 - fx) + b.1[k] * fx) * (1.0 - fy)
+                                        + (cc.1[k] * (1.0 - fx) + d.1[k] * fx) * fy
+                                }))
+                            }
+                            _ => sample(u, v).map(|(_, rgb)| rgb),
+                        };
+                        self.rgb[(v - v0) * w + (u - u0)] = value;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The layer's colour at pixel `(u, v)`, `None` where the arm is not.
+    #[inline]
+    pub(super) fn at(&self, u: usize, v: usize) -> Option<[f32; 3]> {
+        let [u0, u1, v0, v1] = self.rect;
+        if u < u0 || u >= u1 || v < v0 || v >= v1 {
+            return None;
+        }
+        self.rgb[(v - v0) * (u1 - u0) + (u - u0)]
+    }
+
+    /// Lays the layer over `out` at the frame's `gain` with its `noise`,
+    /// and marks it in `mask`.
+    pub(super) fn draw(
+        &self,
+        width: usize,
         gain: f32,
         noise: &[i8],
         out: &mut [u8],
         mut mask: Option<&mut [u8]>,
     ) {
-        let Some([u0, u1, v0, v1]) = self.screen_rect(camera, None) else {
-            return;
-        };
-        let eye = camera.position_m;
-        let width = camera.width_px;
+        let [u0, u1, v0, v1] = self.rect;
         for v in v0..v1 {
             for u in u0..u1 {
-                let centre = self.shade(
-                    eye,
-                    camera.ray(u as f64 + 0.5, v as f64 + 0.5),
-                    lighting,
-                    lamp_now,
-                );
-                let i = v * width + u;
-                let Some(rgb) = centre else {
+                let Some(rgb) = self.rgb[(v - v0) * (u1 - u0) + (u - u0)] else {
                     continue;
                 };
+                let i = v * width + u;
                 for c in 0..3 {
                     let value = rgb[c] * gain + f32::from(noise[i * 3 + c]);
                     out[i * 3 + c] = value.clamp(0.0, 255.0) as u8;

@@ -289,16 +289,11 @@ impl Cavity {
                 // the arm above it; the ripple tips the mirror.
                 let mirrored = [ray.dx, ray.dy + slope, -ray.dz];
                 let g = surface::glint(mirrored, look);
-                if let Some((arm, [u0, u1, v0, v1], lighting, lamp_now)) = look.arm {
+                if let Some(layer) = look.mirror {
                     let (u, v) = (i % width, i / width);
-                    if (u0..u1).contains(&u) && (v0..v1).contains(&v) {
-                        let at = [surface_xy.0, surface_xy.1, liquid].map(f64::from);
-                        let dir = mirrored.map(f64::from);
-                        if let Some(rgb) =
-                            arm.shade(at, super::geometry::normalize(dir), lighting, lamp_now)
-                        {
-                            reflected = rgb;
-                        }
+                    let shift = (slope * surface::MIRROR_PX_PER_SLOPE).clamp(-3.0, 3.0) as isize;
+                    if let Some(rgb) = layer.at(u, v.saturating_add_signed(shift)) {
+                        reflected = rgb;
                     }
                 }
                 reflected = reflected.map(|c| c + g);

@@ -202,10 +202,14 @@ pub(super) fn column_x_m(camera: &Pinhole) -> Vec<f32> {
         .collect()
 }
 
-/// `image` at gain step `step` (1/256 on top of 1), each pixel's lamp
-/// share (`share`, 0-255 of its light) moved by its column's `column_steps`,
-/// plus `noise`, into `out`: the sensor's exposure of a room whose lamp
-/// changes.
+/// Lamp shares are kept in 7 bits (0-127) per byte, so that the exposure
+/// runs in 16-bit lanes.
+pub(super) const SHARE_ONE: f32 = 127.0;
+
+/// `image` at gain step `step` (1/256 on top of 1), each byte's lamp share
+/// (`share`, 0-127 of its light) moved by its column's `column_steps` (per
+/// byte, a row long), plus `noise`, into `out`: the sensor's exposure of a
+/// room whose lamp changes. 16-bit arithmetic the compiler vectorises.
 pub(super) fn expose_lit(
     image: &[u8],
     noise: &[i8],
@@ -214,119 +218,208 @@ pub(super) fn expose_lit(
     column_steps: &[i16],
     out: &mut [u8],
 ) {
-    let width = column_steps.len();
-    for (row, ((img, nse), (sh, o))) in image
-        .chunks_exact(width * 3)
-        .zip(noise.chunks_exact(width * 3))
-        .zip(
-            share
-                .chunks_exact(width)
-                .zip(out.chunks_exact_mut(width * 3)),
-        )
-        .enumerate()
+    let row = column_steps.len();
+    for (((img, nse), sh), o) in image
+        .chunks_exact(row)
+        .zip(noise.chunks_exact(row))
+        .zip(share.chunks_exact(row))
+        .zip(out.chunks_exact_mut(row))
     {
-        let _ = row;
-        for u in 0..width {
-            let s = i32::from(step) + ((i32::from(sh[u]) * i32::from(column_steps[u])) >> 8);
-            for c in 0..3 {
-                let i = u * 3 + c;
-                let b = i32::from(img[i]);
-                let value = b + ((b * s + 128) >> 8) + i32::from(nse[i]);
-                o[i] = value.clamp(0, 255) as u8;
-            }
+        for k in 0..row {
+            let s = (step + ((i16::from(sh[k]) * column_steps[k]) >> 7)).clamp(-127, 127);
+            let b = i16::from(img[k]);
+            let value = b + ((b * s + 128) >> 8) + i16::from(nse[k]);
+            o[k] = value.clamp(0, 255) as u8;
         }
     }
 }
 
-/// The arm's shadow on the table: a coarse grid of the lamp's visibility
-/// over the table around the container, filled each frame by testing the
-/// way to the lamp against the arm, and laid bilinearly (a soft edge, as a
+/// The arm's shadow on the table: a coarse grid of how much of the lamp
+/// the arm hides over the table around the container, worked out each
+/// frame where the shadow can fall, and laid bilinearly (a soft edge, as a
 /// lamp of some size gives) on every pixel that sees the table there,
 /// directly, through the glass or through the liquid.
 pub(super) struct TableShadow {
-    /// Pixels that see the table inside the grid: index, and where in the
-    /// grid, in cells (fixed point, 1/256 of a cell).
-    pixels: Vec<(u32, u16, u16)>,
-    /// Share of each listed pixel's light that is the lamp's, 0-255.
-    shares: Vec<u8>,
-    /// Lamp blocked, 0-1, per grid node.
+    /// Pixels that see the table inside the grid, by cell: index, where in
+    /// the cell (1/256 of it, across and along), the lamp's share of its
+    /// light (0-255).
+    pixels: Vec<(u32, u8, u8, u8)>,
+    /// Each pixel's cell, while they are added.
+    cells: Vec<u16>,
+    /// Where each cell's pixels start in `pixels` (one more than cells).
+    cell_start: Vec<u32>,
+    /// Lamp hidden, 0-1, per grid node.
     grid: Vec<f32>,
+    /// The shadow as last worked out: each darkened pixel and how much of
+    /// its light the arm takes at the lamp's nominal light (0-255), and the
+    /// tilt it was worked out for.
+    shaded: Vec<(u32, u8)>,
+    shaded_for_tilt_rad: Option<f64>,
 }
+
+/// The shadow is worked out again when the tilt has moved by more than
+/// this, rad (its far edge moves by about a millimetre).
+const RESHADE_TILT_RAD: f64 = 0.0015;
 
 /// Table area the shadow is worked out over: x and y within this of the
 /// container's axis, m.
 const SHADOW_HALF_SIZE_M: f64 = 0.3;
 /// Grid nodes per side.
-const SHADOW_NODES: usize = 61;
+const SHADOW_NODES: usize = 49;
+const SHADOW_CELLS: usize = SHADOW_NODES - 1;
+/// Margin round the shadow's outline where nodes are worked out, m.
+const SHADOW_MARGIN_M: f64 = 0.03;
 
 impl TableShadow {
     pub(super) fn new() -> TableShadow {
         TableShadow {
             pixels: Vec::new(),
-            shares: Vec::new(),
+            cells: Vec::new(),
+            cell_start: Vec::new(),
             grid: vec![0.0; SHADOW_NODES * SHADOW_NODES],
+            shaded: Vec::new(),
+            shaded_for_tilt_rad: None,
         }
+    }
+
+    fn cell_m() -> f64 {
+        2.0 * SHADOW_HALF_SIZE_M / SHADOW_CELLS as f64
     }
 
     /// Lists pixel `index` as seeing the table at `(x, y)`, its light the
     /// lamp's by `share` (0-1).
     pub(super) fn add(&mut self, index: usize, x_m: f64, y_m: f64, share: f32) {
-        let cell = 2.0 * SHADOW_HALF_SIZE_M / (SHADOW_NODES - 1) as f64;
-        let gx = (x_m + SHADOW_HALF_SIZE_M) / cell;
-        let gy = (y_m + SHADOW_HALF_SIZE_M) / cell;
-        let top = (SHADOW_NODES - 1) as f64;
+        let gx = (x_m + SHADOW_HALF_SIZE_M) / Self::cell_m();
+        let gy = (y_m + SHADOW_HALF_SIZE_M) / Self::cell_m();
+        let top = SHADOW_CELLS as f64;
         if !(0.0..top).contains(&gx) || !(0.0..top).contains(&gy) {
             return;
         }
-        self.pixels
-            .push((index as u32, (gx * 256.0) as u16, (gy * 256.0) as u16));
-        self.shares.push((share.clamp(0.0, 1.0) * 255.0) as u8);
+        let (i, j) = (gx as usize, gy as usize);
+        let frac = |g: f64| ((g - g.floor()) * 256.0).min(255.0) as u8;
+        self.pixels.push((
+            index as u32,
+            frac(gx),
+            frac(gy),
+            (share.clamp(0.0, 1.0) * 255.0) as u8,
+        ));
+        self.cells.push((j * SHADOW_CELLS + i) as u16);
     }
 
-    /// Darkens `out` where `arm` keeps the lamp's light (now `lamp_now` of
-    /// its nominal) off the table.
+    /// Sorts the listed pixels by cell, once all are added.
+    pub(super) fn finish(&mut self) {
+        let mut order: Vec<usize> = (0..self.pixels.len()).collect();
+        order.sort_by_key(|&k| self.cells[k]);
+        self.pixels = order.iter().map(|&k| self.pixels[k]).collect();
+        let cells: Vec<u16> = order.iter().map(|&k| self.cells[k]).collect();
+        self.cell_start = vec![0; SHADOW_CELLS * SHADOW_CELLS + 1];
+        for &c in &cells {
+            self.cell_start[usize::from(c) + 1] += 1;
+        }
+        for k in 1..self.cell_start.len() {
+            self.cell_start[k] += self.cell_start[k - 1];
+        }
+        self.cells = Vec::new();
+        self.shaded = Vec::with_capacity(self.pixels.len());
+    }
+
+    /// Darkens `out` where `arm` (at `tilt_rad`) keeps the lamp's light
+    /// (now `lamp_now` of its nominal) off the table. Does not allocate.
     pub(super) fn apply(
         &mut self,
         arm: &ArmSolids,
+        tilt_rad: f64,
         lighting: &Lighting,
         lamp_now: f64,
         out: &mut [u8],
     ) {
-        let cell = 2.0 * SHADOW_HALF_SIZE_M / (SHADOW_NODES - 1) as f64;
+        let moved = self
+            .shaded_for_tilt_rad
+            .is_none_or(|t| (t - tilt_rad).abs() >= RESHADE_TILT_RAD);
+        if moved {
+            self.shaded_for_tilt_rad = Some(tilt_rad);
+            self.work_out(arm, lighting);
+        }
+        let strength = (lamp_now.clamp(0.0, 1.0) * 256.0) as u32;
+        for &(index, dark) in &self.shaded {
+            let keep = 256 - ((u32::from(dark) * strength) >> 8);
+            let at = index as usize * 3;
+            for px in &mut out[at..at + 3] {
+                *px = ((u32::from(*px) * keep) >> 8) as u8;
+            }
+        }
+    }
+
+    /// Works out which listed pixels the arm darkens, and by how much.
+    fn work_out(&mut self, arm: &ArmSolids, lighting: &Lighting) {
+        self.shaded.clear();
+        let cell = Self::cell_m();
         let table_z = -super::background::BASE_THICKNESS_M;
-        let mut any = false;
-        for j in 0..SHADOW_NODES {
-            for i in 0..SHADOW_NODES {
+        // Where the shadow can fall: the arm's corners seen from the lamp,
+        // on the table.
+        let lamp = lighting.lamp_m;
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for c in arm.corners() {
+            if c[2] >= lamp[2] - 1e-3 {
+                // A corner level with the lamp or above it: anywhere.
+                (x0, x1, y0, y1) = (f64::MIN, f64::MAX, f64::MIN, f64::MAX);
+                break;
+            }
+            let k = (lamp[2] - table_z) / (lamp[2] - c[2]);
+            let (x, y) = (
+                lamp[0] + (c[0] - lamp[0]) * k,
+                lamp[1] + (c[1] - lamp[1]) * k,
+            );
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        let node = |v: f64| ((v + SHADOW_HALF_SIZE_M) / cell).clamp(0.0, SHADOW_CELLS as f64);
+        let (i0, i1) = (
+            node(x0 - SHADOW_MARGIN_M).floor() as usize,
+            node(x1 + SHADOW_MARGIN_M).ceil() as usize,
+        );
+        let (j0, j1) = (
+            node(y0 - SHADOW_MARGIN_M).floor() as usize,
+            node(y1 + SHADOW_MARGIN_M).ceil() as usize,
+        );
+        if i0 >= i1 || j0 >= j1 {
+            return;
+        }
+        for j in j0..=j1 {
+            for i in i0..=i1 {
                 let p = [
                     -SHADOW_HALF_SIZE_M + i as f64 * cell,
                     -SHADOW_HALF_SIZE_M + j as f64 * cell,
                     table_z,
                 ];
-                let to = sub(lighting.lamp_m, p);
+                let to = sub(lamp, p);
                 let dist = dot(to, to).sqrt();
-                let hidden = arm.occlusion(p, normalize(to), dist, LAMP_RADIUS_M) as f32;
-                self.grid[j * SHADOW_NODES + i] = hidden;
-                any |= hidden > 0.0;
+                self.grid[j * SHADOW_NODES + i] =
+                    arm.occlusion(p, normalize(to), dist, LAMP_RADIUS_M) as f32;
             }
         }
-        if !any {
-            return;
+        for j in j0..j1.min(SHADOW_CELLS) {
+            for i in i0..i1.min(SHADOW_CELLS) {
+                let g = |i: usize, j: usize| self.grid[j * SHADOW_NODES + i];
+                let (g00, g10, g01, g11) = (g(i, j), g(i + 1, j), g(i, j + 1), g(i + 1, j + 1));
+                if g00 + g10 + g01 + g11 <= 0.0 {
+                    continue;
+                }
+                let c = j * SHADOW_CELLS + i;
+                let (from, to) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                for &(index, fx, fy, share) in &self.pixels[from..to] {
+                    let (fx, fy) = (f32::from(fx) / 256.0, f32::from(fy) / 256.0);
+                    let shadow = (g00 * (1.0 - fx) + g10 * fx) * (1.0 - fy)
+                        + (g01 * (1.0 - fx) + g11 * fx) * fy;
+                    let dark = (shadow * f32::from(share)).round() as u8;
+                    if dark > 0 {
+                        self.shaded.push((index, dark));
+                    }
+                }
+            }
         }
-        let strength = lamp_now as f32;
-        for (&(index, gx, gy), &share) in self.pixels.iter().zip(&self.shares) {
-            let (i, j) = (usize::from(gx >> 8), usize::from(gy >> 8));
-            let (fx, fy) = (f32::from(gx & 255) / 256.0, f32::from(gy & 255) / 256.0);
-            let g = |i: usize, j: usize| self.grid[j * SHADOW_NODES + i];
-            let shadow = (g(i, j) * (1.0 - fx) + g(i + 1, j) * fx) * (1.0 - fy)
-                + (g(i, j + 1) * (1.0 - fx) + g(i + 1, j + 1) * fx) * fy;
-            if shadow <= 0.0 {
-                continue;
-            }
-            let keep = 1.0 - shadow * strength * f32::from(share) / 255.0;
-            let at = index as usize * 3;
-            for c in &mut out[at..at + 3] {
-                *c = (f32::from(*c) * keep) as u8;
-            }
+        // Clear what was worked out, for the next frame.
+        for j in j0..=j1 {
+            self.grid[j * SHADOW_NODES + i0..=j * SHADOW_NODES + i1].fill(0.0);
         }
     }
 }

@@ -7,7 +7,7 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::arm::ArmSolids;
+use super::arm::{ArmLayer, ArmSolids};
 use super::background::BackgroundLook;
 use super::bubbles::Bubbles;
 use super::contents::{refracted_background, trace_cavity, Cavity};
@@ -45,14 +45,22 @@ pub struct Renderer {
     frame: u64,
     /// The gain of the last frame.
     last_gain: f64,
-    /// The room's lamp, the share of each pixel's light that is its own
-    /// (0-255), and its change per column this frame.
+    /// The room's lamp, and the share of each pixel's light that is its
+    /// own, per byte, 0-127 (`lighting::SHARE_ONE`), for the exposure.
     lighting: Lighting,
-    lamp_share: Vec<u8>,
+    lamp_share_bytes: Vec<u8>,
     column_x_m: Vec<f32>,
+    /// The lamp's change per column this frame, and per byte of a row.
     column_steps: Vec<i16>,
+    column_step_bytes: Vec<i16>,
     /// The arm's shadow on the table.
     shadow: TableShadow,
+    /// The arm as seen this frame, and its mirror image in the surface.
+    arm_layer: ArmLayer,
+    mirror_layer: ArmLayer,
+    /// The image rectangle the cavity's pixels lie in (columns, rows, end
+    /// exclusive): where a mirror image on the surface can be seen.
+    cavity_rect: [usize; 4],
     /// The drink's bubbles, the surface's ripple, the crown's draws.
     bubbles: Bubbles,
     surface: SurfaceMotion,
@@ -150,6 +158,11 @@ impl Renderer {
             .enumerate()
             .map(|(index, &px)| in_front(index, px))
             .collect();
+        shadow.finish();
+        let cavity_rect = rays.iter().fold([usize::MAX, 0, usize::MAX, 0], |r, ray| {
+            let (u, v) = (ray.index as usize % width, ray.index as usize / width);
+            [r[0].min(u), r[1].max(u + 1), r[2].min(v), r[3].max(v + 1)]
+        });
         let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_ca3e);
         let noise = sensor::noise_table(
             width * height * 3,
@@ -182,10 +195,17 @@ impl Renderer {
             frame: 0,
             last_gain: exposure.base,
             lighting,
-            lamp_share,
+            lamp_share_bytes: lamp_share
+                .iter()
+                .flat_map(|&s| [((f32::from(s) / 255.0) * lighting::SHARE_ONE).round() as u8; 3])
+                .collect(),
             column_x_m: column_x_m(&camera),
             column_steps: vec![0; width],
+            column_step_bytes: vec![0; width * 3],
             shadow,
+            arm_layer: ArmLayer::new(width, height),
+            cavity_rect,
+            mirror_layer: ArmLayer::new(width, height),
             bubbles: Bubbles::new(seed),
             surface: SurfaceMotion::new(),
             splash_rng: Pcg64Mcg::seed_from_u64(seed ^ SPLASH_STREAM),
@@ -277,12 +297,19 @@ impl Renderer {
         if self.column_steps.iter().all(|&s| s == 0) {
             sensor::expose(image, noise, step, &mut out[..n * 3]);
         } else {
+            for (bytes, &s) in self
+                .column_step_bytes
+                .chunks_exact_mut(3)
+                .zip(&self.column_steps)
+            {
+                bytes.fill(s);
+            }
             expose_lit(
                 image,
                 noise,
                 step,
-                &self.lamp_share,
-                &self.column_steps,
+                &self.lamp_share_bytes,
+                &self.column_step_bytes,
                 &mut out[..n * 3],
             );
         }
@@ -304,16 +331,25 @@ impl Renderer {
                 .lighting
                 .to_lamp([0.0, 0.0, liquid_m])
                 .map(|c| c as f32);
-            let mirror = arm.as_ref().and_then(|solids| {
-                solids
-                    .screen_rect(&self.camera, Some(liquid_m))
-                    .map(|rect| (solids, rect, &self.lighting, lamp_now))
-            });
+            let mirror = match &arm {
+                Some(solids) => {
+                    self.mirror_layer.trace(
+                        solids,
+                        &self.camera,
+                        &self.lighting,
+                        lamp_now,
+                        Some(liquid_m),
+                        self.cavity_rect,
+                    );
+                    Some(&self.mirror_layer)
+                }
+                None => None,
+            };
             let surface = SurfaceLook {
                 motion: &self.surface,
                 to_lamp,
                 glint_grey: GLINT_GREY * self.lighting.share() as f32 * lamp_now,
-                arm: mirror,
+                mirror,
             };
             self.cavity.shade(
                 container,
@@ -328,17 +364,14 @@ impl Renderer {
             self.bubbles.draw(&self.camera, container, scene, gain, out);
         }
         if let Some(solids) = &arm {
+            let tilt_rad = scene.arm.map_or(0.0, |pose| pose.tilt_rad);
             self.shadow
-                .apply(solids, &self.lighting, f64::from(lamp_now), out);
-            solids.draw(
-                &self.camera,
-                &self.lighting,
-                lamp_now,
-                gain,
-                noise,
-                out,
-                mask.as_deref_mut(),
-            );
+                .apply(solids, tilt_rad, &self.lighting, f64::from(lamp_now), out);
+            let whole = [0, self.camera.width_px, 0, self.camera.height_px];
+            self.arm_layer
+                .trace(solids, &self.camera, &self.lighting, lamp_now, None, whole);
+            self.arm_layer
+                .draw(self.camera.width_px, gain, noise, out, mask.as_deref_mut());
         }
         if let Some(stream) = scene.stream {
             let streaks = [0; 3].map(|_| self.rng.gen::<f32>() * std::f32::consts::TAU);

@@ -9,8 +9,7 @@
 //! the flat surface over its rings, and the foam's top varies about the
 //! foam top the physics gives.
 
-use super::arm::ArmSolids;
-use super::lighting::Lighting;
+use super::arm::ArmLayer;
 use super::scene::Scene;
 
 /// Ripple amplitude per metre of jet diameter at the landing point
@@ -31,12 +30,14 @@ const RIPPLE_CALM_S: f64 = 0.8;
 /// Samples of the ripple's radial profile per frame, and their reach, m.
 const RIPPLE_SAMPLES: usize = 128;
 const RIPPLE_TABLE_M: f64 = 0.12;
+/// How far the ripple's slope moves the mirror image, px per rad.
+pub(super) const MIRROR_PX_PER_SLOPE: f32 = 60.0;
 /// How much a surface slope (rad) brightens or darkens the sheen.
 const SHEEN_PER_SLOPE: f32 = 8.0;
 /// The foam's top varies by this share of the foam's thickness, at most
 /// `FOAM_TOP_MAX_M`.
-const FOAM_TOP_SHARE: f32 = 0.25;
-const FOAM_TOP_MAX_M: f32 = 0.003;
+const FOAM_TOP_SHARE: f32 = 0.15;
+const FOAM_TOP_MAX_M: f32 = 0.002;
 /// The foam's texture: its brightness varies by this much across its cells.
 const FOAM_GRAIN_CONTRAST: f32 = 0.18;
 
@@ -57,9 +58,8 @@ pub(super) struct SurfaceLook<'a> {
     /// grey levels at unit gain (0 with the lamp dimmed to nothing).
     pub(super) to_lamp: [f32; 3],
     pub(super) glint_grey: f32,
-    /// The arm, when its mirror image may fall on the surface: the solids,
-    /// the image rectangle it may cover (columns, rows), the lamp.
-    pub(super) arm: Option<(&'a ArmSolids, [usize; 4], &'a Lighting, f32)>,
+    /// The arm's mirror image in the surface, when it is in view.
+    pub(super) mirror: Option<&'a ArmLayer>,
 }
 
 impl SurfaceMotion {

@@ -29,6 +29,8 @@ fn coke(liquid_m: f64, foam_m: f64) -> Scene {
         foam_rgb: [205, 175, 135],
         stream: None,
         exposure_gain: 1.0,
+        arm: None,
+        bubbles: Bubbling::NONE,
     }
 }
 
@@ -83,6 +85,24 @@ fn render_liquid_darkens_below_surface_works() {
     assert!(below + 150 < above, "below {below} above {above}");
 }
 
+/// How far the foam's uneven top may lie from its back edge,
+/// px: the spread of `surface::foam_top_m` projected at the back.
+fn foam_spread_px(renderer: &Renderer, scene: &Scene) -> f64 {
+    let (liquid, foam) = (scene.liquid_top_m as f32, scene.foam_top_m as f32);
+    if foam <= liquid {
+        return 0.0;
+    }
+    let spread_m = f64::from(super::surface::foam_top_m(foam, liquid, 1.0) - foam);
+    let r = cup_container().radius_m_at(scene.foam_top_m);
+    // The back of the circle, straight behind the axis from the camera.
+    let lower = renderer.project([0.0, r, scene.foam_top_m - spread_m]);
+    let upper = renderer.project([0.0, r, scene.foam_top_m + spread_m]);
+    match (lower, upper) {
+        (Some(a), Some(b)) => 0.5 * (a.1 - b.1).abs(),
+        _ => f64::INFINITY,
+    }
+}
+
 #[test]
 fn render_mask_surface_where_physics_says_works() {
     // The mask comes from tracing every pixel's ray; the truth from
@@ -114,9 +134,16 @@ fn render_mask_surface_where_physics_says_works() {
                     );
                 };
                 if scene.foam_top_m > liquid {
-                    // Foam from the back of its top down to where the
-                    // front wall meets the liquid surface.
-                    check(Seen::Foam, truth.foam_back_px, "foam");
+                    // Foam from the back of its top (uneven by up to its
+                    // spread each way) down to where the front wall meets
+                    // the liquid surface.
+                    let spread_px = foam_spread_px(&renderer, &scene);
+                    let rows = column_rows(&mask, w, truth.foam_back_px.0 as usize, Seen::Foam);
+                    let top = rows.first().map_or(f64::NAN, |&r| r as f64 + 0.5);
+                    assert!(
+                        (top - truth.foam_back_px.1).abs() <= 1.05 + spread_px,
+                        "camera {name} at {k}: foam from row {top}, spread {spread_px} px, truth {truth:?}"
+                    );
                     check(Seen::Liquid, truth.liquid_front_px, "liquid under foam");
                 } else {
                     let column = truth.liquid_back_px.0 as usize;
@@ -157,9 +184,10 @@ fn render_pixels_change_at_surface_works() {
                             > 12
                     })
                     .unwrap();
+                let spread_px = foam_spread_px(&renderer, &scene);
                 assert!(
-                    (changed as f64 + 0.5 - edge).abs() <= 2.0,
-                    "camera {}: changed from row {changed}, back edge {edge}",
+                    (changed as f64 + 0.5 - edge).abs() <= 2.0 + spread_px,
+                    "camera {}: changed from row {changed}, back edge {edge}, spread {spread_px} px",
                     camera.name
                 );
             }
