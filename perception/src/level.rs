@@ -48,6 +48,13 @@ const CHANGED_ROW_MIN_SUM: f32 = 10.0;
 /// A row changed when it stands this far above the frame's noise floor
 /// (and above `CHANGED_ROW_MIN_SUM`).
 const NOISE_MARGIN_SUM: f32 = 3.0;
+/// The noise floor believed at most: sensor noise of 3 grey levels gives
+/// about 12; more is something in the rows above the rim (the can held
+/// over the container), not noise.
+const NOISE_FLOOR_MAX_SUM: f32 = 16.0;
+/// Changed rows in a row at the window's top that make an occluder coming
+/// down from above (the can): the contents never start there.
+const OCCLUDER_ROWS: usize = 3;
 /// A pixel's channels saturate at the top of their 8 bits: the reference
 /// scaled up by the exposure gain cannot show more.
 const SATURATED_GREY: f32 = 255.0;
@@ -457,7 +464,8 @@ pub fn measure_levels(
     measure_rows(reference, frame, gain, &window, scratch);
     let threshold = changed_row_threshold(reference, frame, gain, view, &window, &mut scratch.band);
     let rim = RimHighlight::of(view);
-    let Some(top) = contents_top(&scratch.rows.change, threshold, &window, rim) else {
+    let start = below_occluder(&scratch.rows.change, threshold, &window);
+    let Some(top) = contents_top(&scratch.rows.change, threshold, &window, start, rim) else {
         return Levels {
             confidence: confidence::NOTHING_CHANGED,
             gain,
@@ -579,9 +587,26 @@ fn changed_row_threshold(
     let noise_floor = if buffers.values.is_empty() {
         0.0
     } else {
-        median(&mut buffers.values)
+        median(&mut buffers.values).min(NOISE_FLOOR_MAX_SUM)
     };
     CHANGED_ROW_MIN_SUM.max(noise_floor + NOISE_MARGIN_SUM)
+}
+
+/// Where the search for the contents starts: the window's top, or, when an
+/// occluder comes down into the window from above (the can, the gripper,
+/// held over the container), the first row below it. The contents never
+/// reach the window's top (it lies above the rim), and an occluder is
+/// seen from there down; the contents are the change below the gap under
+/// it.
+fn below_occluder(change: &[f32], threshold: f32, window: &Window) -> usize {
+    let changed = |y: usize| change[y] > threshold;
+    let top = window.y_top;
+    if !(0..OCCLUDER_ROWS).all(|k| changed(top + k)) {
+        return top;
+    }
+    (top..window.top_search_end)
+        .find(|&y| !changed(y))
+        .unwrap_or(top)
 }
 
 /// The first row of the contents, or `None` when nothing changed.
@@ -597,10 +622,11 @@ fn contents_top(
     change: &[f32],
     threshold: f32,
     window: &Window,
+    start: usize,
     rim: RimHighlight,
 ) -> Option<usize> {
     let changed = |y: usize| change[y] > threshold;
-    (window.y_top..window.top_search_end.saturating_sub(1)).find(|&y| {
+    (start.max(window.y_top)..window.top_search_end.saturating_sub(1)).find(|&y| {
         let block = || {
             (y..=window.y_bottom)
                 .filter(|&r| !rim.covers(r))

@@ -4,12 +4,17 @@
 //! files have them, seen by each of the three cameras, nominal and under
 //! two perturbation seeds (pose, light level, noise). Between fill heights
 //! the camera's clock runs on, so the auto-exposure drifts away from the
-//! reference's; every other frame has the stream falling in front.
+//! reference's; every other frame has the stream falling in front; the
+//! can, gripper and forearm are in view (with their shadow and mirror
+//! image) in every frame after the empty reference, the room's lamp
+//! changes, and a carbonated drink bubbles.
 
 use perception::{Estimator, Rgb8};
+use sim::can::CanGeometry;
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{container_look, CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use sim::render::{container_look, ArmPose, CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use sim::world::PourPose;
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
 const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
@@ -36,6 +41,30 @@ fn stream_on_odd(k: u64, top_m: f64) -> Option<Stream> {
         bottom_z_m: top_m,
         width_m: 0.004,
     })
+}
+
+/// The can, gripper and forearm as the arm holds them at `tilt_deg`, at
+/// the sim's pose for the wrist and its soda can: in view over the
+/// container once the can has tipped past the carry.
+fn arm_at(tilt_deg: f64) -> Option<ArmPose> {
+    let pose = PourPose::default();
+    let can = CanGeometry::soda_can();
+    Some(ArmPose {
+        tilt_rad: tilt_deg.to_radians(),
+        pivot_world_m: pose.pivot_world_m,
+        pivot_can_m: pose.pivot_can_m,
+        can_radius_m: can.radius_m,
+        can_height_m: can.height_m,
+    })
+}
+
+/// A frame of the pour at level `k` of the sweep: the drink, the stream on
+/// every other level, the arm tipping further as the level rises.
+fn pouring(drink: &Drink, k: u64, liquid_m: f64, foam_m: f64) -> Scene {
+    Scene {
+        arm: arm_at(55.0 + 3.0 * k as f64),
+        ..Scene::of_drink(drink, liquid_m, foam_m, stream_on_odd(k, foam_m))
+    }
 }
 
 /// Worst absolute errors of one sweep, fractions of the cup's height.
@@ -73,7 +102,7 @@ fn sweep_in(
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let scene = Scene::of_drink(drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
+        let scene = pouring(drink, k, liquid_m, foam_m);
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);

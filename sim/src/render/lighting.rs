@@ -262,13 +262,16 @@ pub(super) struct TableShadow {
 const RESHADE_TILT_RAD: f64 = 0.0015;
 
 /// Table area the shadow is worked out over: x and y within this of the
-/// container's axis, m.
-const SHADOW_HALF_SIZE_M: f64 = 0.3;
+/// point `SHADOW_CENTRE_Y_M` behind the container's axis, m: the table
+/// from in front of the container to the furthest wall (0.6 m).
+const SHADOW_HALF_SIZE_M: f64 = 0.5;
+const SHADOW_CENTRE_Y_M: f64 = 0.15;
 /// Grid nodes per side.
-const SHADOW_NODES: usize = 49;
+const SHADOW_NODES: usize = 65;
 const SHADOW_CELLS: usize = SHADOW_NODES - 1;
-/// Margin round the shadow's outline where nodes are worked out, m.
-const SHADOW_MARGIN_M: f64 = 0.03;
+/// Margin round the shadow's outline where nodes are worked out, m: more
+/// than the widest penumbra (the forearm's top, half a metre up).
+const SHADOW_MARGIN_M: f64 = 0.1;
 
 impl TableShadow {
     pub(super) fn new() -> TableShadow {
@@ -290,7 +293,7 @@ impl TableShadow {
     /// lamp's by `share` (0-1).
     pub(super) fn add(&mut self, index: usize, x_m: f64, y_m: f64, share: f32) {
         let gx = (x_m + SHADOW_HALF_SIZE_M) / Self::cell_m();
-        let gy = (y_m + SHADOW_HALF_SIZE_M) / Self::cell_m();
+        let gy = (y_m - SHADOW_CENTRE_Y_M + SHADOW_HALF_SIZE_M) / Self::cell_m();
         let top = SHADOW_CELLS as f64;
         if !(0.0..top).contains(&gx) || !(0.0..top).contains(&gy) {
             return;
@@ -388,7 +391,7 @@ impl TableShadow {
             for i in i0..=i1 {
                 let p = [
                     -SHADOW_HALF_SIZE_M + i as f64 * cell,
-                    -SHADOW_HALF_SIZE_M + j as f64 * cell,
+                    SHADOW_CENTRE_Y_M - SHADOW_HALF_SIZE_M + j as f64 * cell,
                     table_z,
                 ];
                 let to = sub(lamp, p);
