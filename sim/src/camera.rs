@@ -282,6 +282,13 @@ impl CameraConfig {
             ));
         }
         self.lamp.validate(&self.name)?;
+        let lamp_back_m = self.lamp.position_m[1] + self.lamp.position_spread_mm[1] * 1e-3;
+        if lamp_back_m >= self.background.wall_distance_m {
+            return Err(bad(
+                "lamp.position_m",
+                "y plus its spread must lie in front of the back wall (background.wall_distance_m)",
+            ));
+        }
         let light = &self.light;
         const ORDER: &str = "needs finite numbers with range[0] <= nominal <= range[1]";
         for (key, p) in [

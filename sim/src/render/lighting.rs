@@ -22,11 +22,13 @@ use crate::lamp::LampSpec;
 /// not repeat the noise's.
 const LAMP_STREAM: u64 = 0x1a3b_0f1e_c10d_da75;
 /// Width of a passer-by's shadow across the scene (half width at 1/e), m
-/// (*estimate*: a person a metre or two from a small lamp).
-const PASSER_HALF_WIDTH_M: f64 = 0.3;
+/// (*estimate*: a person half-way between a lamp a metre up and the table
+/// blocks a cone about as wide as their shoulders at the table, softened
+/// by the lamp's size; a window's light more broadly still).
+const PASSER_HALF_WIDTH_M: f64 = 0.6;
 /// Where the passer-by's shadow starts and ends its crossing, world x, m:
 /// out of every camera's view.
-const PASSER_PATH_M: f64 = 0.9;
+const PASSER_PATH_M: f64 = 1.5;
 /// Radius of the lamp (a pendant's shade, a window's light as one patch),
 /// m (*estimate*): the arm's shadow's penumbra grows with it.
 const LAMP_RADIUS_M: f64 = 0.06;

@@ -103,7 +103,7 @@ impl Renderer {
                 base[index] = plain;
                 let mut seen_at = direct;
                 let Some(look) = container else {
-                    record_light(&mut lamp_share, &mut shadow, index, seen_at);
+                    record_light(&mut lamp_share, &mut shadow, index, seen_at, direct);
                     continue;
                 };
                 let body = look.container();
@@ -123,7 +123,10 @@ impl Renderer {
                         keep * factor
                     }
                 };
-                record_light(&mut lamp_share, &mut shadow, index, seen_at);
+                // The lamp's share is the room's as seen straight on, so
+                // that the container taken away leaves the bare table's
+                // frame; the shadow follows the ray through the glass.
+                record_light(&mut lamp_share, &mut shadow, index, seen_at, direct);
                 if let Some(mut ray) = trace_cavity(body, eye, dir, index as u32) {
                     // What the glass does to the light applies to the
                     // refracted view as well.
@@ -399,18 +402,22 @@ impl Renderer {
     }
 }
 
-/// Notes what pixel `index` sees of the lamp: its share of the light, and
-/// the table point the arm's shadow may fall on.
+/// Notes what pixel `index` sees of the lamp: its share of the light where
+/// the straight ray meets the room (`direct`), and the table point the
+/// arm's shadow may fall on (`seen_at`, through the glass).
 fn record_light(
     lamp_share: &mut [u8],
     shadow: &mut TableShadow,
     index: usize,
     seen_at: Option<([f64; 3], (f32, f32))>,
+    direct: Option<([f64; 3], (f32, f32))>,
 ) {
+    if let Some((_, (_, share))) = direct {
+        lamp_share[index] = (share.clamp(0.0, 1.0) * 255.0).round() as u8;
+    }
     let Some((p, (_, share))) = seen_at else {
         return;
     };
-    lamp_share[index] = (share.clamp(0.0, 1.0) * 255.0).round() as u8;
     if p[2] < 0.0 {
         shadow.add(index, p[0], p[1], share);
     }

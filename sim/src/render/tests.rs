@@ -443,3 +443,44 @@ fn render_stills_dump() {
         }
     }
 }
+
+#[test]
+fn render_arm_enters_as_the_pour_starts_works() {
+    // Upright, the arm waits out of every camera's view; tipped to pour it
+    // is seen; and the carry ends before a full can pours, so the physics'
+    // fixed pivot is right whenever liquid leaves the lip.
+    let drink = crate::drink::Drink::load("coke").unwrap();
+    let mut world =
+        crate::world::World::new(crate::world::WorldConfig::new(drink, Some(cup_container())))
+            .unwrap();
+    for k in 0..=2000 {
+        world.step(1e-3, CARRY_END_TILT_RAD * f64::from(k) / 2000.0);
+        assert!(
+            world.outflow_ml_s() == 0.0,
+            "pours at {} rad",
+            world.tilt_rad()
+        );
+    }
+    for camera in cameras() {
+        let mut renderer = Renderer::new(&camera, Some(&cup()), 1);
+        let (w, h) = renderer.size();
+        let mut frame = vec![0u8; renderer.frame_bytes()];
+        let mut mask = vec![0u8; w * h];
+        let arm_pixels = |renderer: &mut Renderer, frame: &mut [u8], mask: &mut [u8], tilt: f64| {
+            let mut scene = scene_of(&world);
+            if let Some(arm) = scene.arm.as_mut() {
+                arm.tilt_rad = tilt;
+            }
+            renderer.render_with_mask(&scene, frame, mask);
+            mask.iter().filter(|&&m| m == Seen::Arm as u8).count()
+        };
+        let upright = arm_pixels(&mut renderer, &mut frame, &mut mask, 0.0);
+        let pouring = arm_pixels(&mut renderer, &mut frame, &mut mask, 70f64.to_radians());
+        assert_eq!(upright, 0, "camera {}", camera.name);
+        assert!(
+            pouring > 2000,
+            "camera {}: {pouring} px of arm",
+            camera.name
+        );
+    }
+}
