@@ -133,7 +133,7 @@ impl Renderer {
                     let seen = refracted_background(&bg, body, eye, dir, &ray);
                     ray.refracted = seen.map(|c| c * keep);
                     ray.column = u as u16;
-                    ray.lamp_share = f32::from(lamp_share[index]) / 255.0;
+                    ray.lamp_share = lighting.share() as f32;
                     rays.push(ray);
                 }
             }
@@ -198,10 +198,17 @@ impl Renderer {
             frame: 0,
             last_gain: exposure.base,
             lighting,
-            lamp_share_bytes: lamp_share
-                .iter()
-                .flat_map(|&s| [((f32::from(s) / 255.0) * lighting::SHARE_ONE).round() as u8; 3])
-                .collect(),
+            // The slow changes move the lamp's share of the light at the
+            // container alike over the whole view (across it only with a
+            // passer-by's shadow): with each pixel's own share, a cloud
+            // darkened the table beside the container more than the wall
+            // seen through it, and perception's one exposure gain read the
+            // difference as contents in every live pour (BENCHMARKS.md,
+            // issue 8).
+            lamp_share_bytes: vec![
+                (lighting.share() as f32 * lighting::SHARE_ONE).round() as u8;
+                lamp_share.len() * 3
+            ],
             column_x_m: column_x_m(&camera),
             column_steps: vec![0; width],
             column_step_bytes: vec![0; width * 3],
