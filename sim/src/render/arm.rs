@@ -248,7 +248,7 @@ impl ArmSolids {
     ) -> Option<(Part, [f32; 3])> {
         let hit = self.first_hit(o, d)?;
         let p = [0, 1, 2].map(|i| o[i] + hit.t * d[i]);
-        let l = lighting.to_lamp(p);
+        let l = lighting.direction_to_lamp(p);
         let lambert = dot(hit.normal, l).max(0.0) as f32;
         let share = lighting.share() as f32;
         let lit = AMBIENT_SHARE + (1.0 - AMBIENT_SHARE) * share * 2.0 * lambert * lamp_now;

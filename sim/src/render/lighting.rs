@@ -105,7 +105,7 @@ impl Lighting {
     }
 
     /// Unit direction from `p` to the lamp.
-    pub(super) fn to_lamp(&self, p: [f64; 3]) -> [f64; 3] {
+    pub(super) fn direction_to_lamp(&self, p: [f64; 3]) -> [f64; 3] {
         normalize(sub(self.lamp_m, p))
     }
 

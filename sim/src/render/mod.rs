@@ -22,6 +22,12 @@
 //! - `lines`: the rim's highlight, the base's ring, the graduations;
 //! - `sensor`: exposure drift, gain and noise;
 //! - `stream`: the falling stream and its motion blur;
+//! - `arm`: the can, gripper and forearm from the arm's pose, and their
+//!   mirror image in the liquid's surface;
+//! - `lighting`: the room's lamp (shading, glint, slow changes) and the
+//!   arm's shadow on the table;
+//! - `bubbles`, `surface` (ripple, foam texture and uneven top), `splash`
+//!   (the crown where the stream lands): the liquid's details;
 //! - `truth`: ground truth ([`FrameTruth`], [`Seen`]);
 //! - `renderer`: the [`Renderer`], which traces the static scene once and
 //!   composes the rest per frame.

@@ -339,7 +339,7 @@ impl Renderer {
             let liquid_m = scene.liquid_top_m.max(0.0);
             let to_lamp = self
                 .lighting
-                .to_lamp([0.0, 0.0, liquid_m])
+                .direction_to_lamp([0.0, 0.0, liquid_m])
                 .map(|c| c as f32);
             let mirror = match &arm {
                 Some(solids) => {
