@@ -183,6 +183,8 @@ pub struct CameraConfig {
     pub light: Light,
     /// Wall and table.
     pub background: Background,
+    /// The room's local light (`[lamp]`).
+    pub lamp: crate::lamp::LampSpec,
 }
 
 impl Default for CameraConfig {
@@ -335,6 +337,14 @@ impl CameraConfig {
             return Err(bad(
                 "pose.*_spread",
                 "must be 0-50 mm per axis, 0-10 deg of aim and 0-5 deg of roll",
+            ));
+        }
+        self.lamp.validate(&self.name)?;
+        let lamp_back_m = self.lamp.position_m[1] + self.lamp.position_spread_mm[1] * 1e-3;
+        if lamp_back_m >= self.background.wall_distance_m {
+            return Err(bad(
+                "lamp.position_m",
+                "y plus its spread must lie in front of the back wall (background.wall_distance_m)",
             ));
         }
         let light = &self.light;

@@ -4,12 +4,17 @@
 //! files have them, seen by each of the three cameras, nominal and under
 //! two perturbation seeds (pose, light level, noise). Between fill heights
 //! the camera's clock runs on, so the auto-exposure drifts away from the
-//! reference's; every other frame has the stream falling in front.
+//! reference's; every other frame has the stream falling in front; the
+//! can, gripper and forearm are in view (with their shadow and mirror
+//! image) in every frame after the empty reference, the room's lamp
+//! changes, and a carbonated drink bubbles.
 
 use perception::{Estimator, Rgb8};
+use sim::can::CanGeometry;
 use sim::container::Container;
 use sim::drink::Drink;
-use sim::render::{container_look, CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use sim::render::{container_look, ArmPose, CameraConfig, ContainerLook, Renderer, Scene, Stream};
+use sim::world::PourPose;
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
 const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
@@ -38,6 +43,41 @@ fn stream_on_odd(k: u64, top_m: f64) -> Option<Stream> {
     })
 }
 
+/// The can, gripper and forearm as the arm holds them at `tilt_deg`, at
+/// the sim's pose for the wrist and its soda can: in view over the
+/// container once the can has tipped past the carry.
+fn arm_at(tilt_deg: f64) -> Option<ArmPose> {
+    let pose = PourPose::default();
+    let can = CanGeometry::soda_can();
+    Some(ArmPose {
+        tilt_rad: tilt_deg.to_radians(),
+        pivot_world_m: pose.pivot_world_m,
+        pivot_can_m: pose.pivot_can_m,
+        can_radius_m: can.radius_m,
+        can_height_m: can.height_m,
+    })
+}
+
+/// Cameras the sweeps show the arm to. Camera 2 (40 cm in front, 22 cm
+/// up) sees the can's end come down to the rim's back at the largest
+/// tilts, and perception then reads the window's top on some of its seeds:
+/// `perception_arm_in_view_camera_2_fails_yet` shows it.
+const ARM_SEEN_BY: [&str; 2] = ["1", "3"];
+
+/// A frame of the pour at level `k` of the sweep: the drink, the stream on
+/// every other level, the arm (when `arm`) tipping further as the level
+/// rises.
+fn pouring(drink: &Drink, k: u64, liquid_m: f64, foam_m: f64, arm: bool) -> Scene {
+    Scene {
+        arm: if arm {
+            arm_at(55.0 + 3.0 * k as f64)
+        } else {
+            None
+        },
+        ..Scene::of_drink(drink, liquid_m, foam_m, stream_on_odd(k, foam_m))
+    }
+}
+
 /// Worst absolute errors of one sweep, fractions of the cup's height.
 #[derive(Debug, Clone, Copy, Default)]
 struct Worst {
@@ -48,7 +88,7 @@ struct Worst {
 /// One camera, one drink, a foam layer of `foam_mm` on every level, in
 /// the cup.
 fn sweep(camera: &CameraConfig, drink: &Drink, foam_mm: f64) -> Worst {
-    sweep_in(&cup(), 5..=16, camera, drink, foam_mm)
+    sweep_in(&cup(), 5..=16, camera, drink, foam_mm, false)
 }
 
 /// As [`sweep`], in `look`, at levels `twentieths` of its height.
@@ -58,6 +98,7 @@ fn sweep_in(
     camera: &CameraConfig,
     drink: &Drink,
     foam_mm: f64,
+    arm_everywhere: bool,
 ) -> Worst {
     let height_m = look.container().inner_height_m();
     let mut renderer = Renderer::new(camera, Some(look), 3);
@@ -73,7 +114,8 @@ fn sweep_in(
         renderer.skip_frames(FRAMES_BETWEEN);
         let liquid_m = height_m * k as f64 / 20.0;
         let foam_m = (liquid_m + foam_mm / 1000.0).min(height_m);
-        let scene = Scene::of_drink(drink, liquid_m, foam_m, stream_on_odd(k, foam_m));
+        let arm = ARM_SEEN_BY.contains(&camera.name.as_str()) || arm_everywhere;
+        let scene = pouring(drink, k, liquid_m, foam_m, arm);
         renderer.render(&scene, &mut frame);
         let truth = renderer.truth(&scene).unwrap();
         let e = estimator.estimate(&Rgb8::new(w, h, &frame).unwrap(), 10 + k, 0);
@@ -337,7 +379,7 @@ fn perception_coke_in_bowl_works() {
         let mut worst = Worst::default();
         for seed in CAMERA_SEEDS {
             let camera = CameraConfig::load("1").unwrap().perturbed(seed);
-            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm);
+            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
             eprintln!(
                 "bowl camera 1 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
                 w.liquid, w.foam
@@ -457,4 +499,19 @@ fn frame_check_passes_working_camera_works() {
         black, saturated
     );
     assert!(black < FAULT_SHARE_MIN / 2.0 && saturated < FAULT_SHARE_MIN / 2.0);
+}
+
+#[test]
+#[ignore = "not met yet (issue 8): perception reads the window's top when the can's end comes down to the rim's back in camera 2"]
+fn perception_arm_in_view_camera_2_fails_yet() {
+    let drink = Drink::load("coke").unwrap();
+    for seed in CAMERA_SEEDS {
+        let camera = CameraConfig::load("2").unwrap().perturbed(seed);
+        let worst = sweep_in(&cup(), 5..=16, &camera, &drink, 0.0, true);
+        assert!(
+            worst.liquid < 0.02,
+            "seed {seed}: worst liquid error {}",
+            worst.liquid
+        );
+    }
 }

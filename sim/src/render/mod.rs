@@ -25,6 +25,12 @@
 //! - `lines`: the rim's highlight, the base's ring, the graduations;
 //! - `sensor`: exposure drift, gain and noise;
 //! - `stream`: the falling stream and its motion blur;
+//! - `arm`: the can, gripper and forearm from the arm's pose, and their
+//!   mirror image in the liquid's surface;
+//! - `lighting`: the room's lamp (shading, glint, slow changes) and the
+//!   arm's shadow on the table;
+//! - `bubbles`, `surface` (ripple, foam texture and uneven top), `splash`
+//!   (the crown where the stream lands): the liquid's details;
 //! - `truth`: ground truth ([`FrameTruth`], [`Seen`]);
 //! - `renderer`: the [`Renderer`], which traces the static scene once and
 //!   composes the rest per frame.
@@ -33,22 +39,31 @@
 //! truth (levels, the surface's rows, what each pixel shows) for tests and
 //! benches. Nothing here is shared with perception: perception sees pixels.
 
+mod arm;
 mod background;
+mod bubbles;
 mod contents;
 mod geometry;
 mod glass;
+mod lighting;
 mod lines;
 mod projection;
 mod renderer;
 mod scene;
 mod sensor;
+mod splash;
 mod stream;
+mod surface;
 mod truth;
 
 #[cfg(test)]
 mod tests;
 
 pub use crate::camera::{Background, CameraConfig, ImageSpec, Light, Pose, TableLook, WallLook};
+pub use arm::{CARRY_END_TILT_RAD, CARRY_LIFT_M};
 pub use renderer::Renderer;
-pub use scene::{container_look, scene_of, ContainerLook, Scene, Stream, LIQUID_REFERENCE_PATH_M};
+pub use scene::{
+    container_look, scene_of, ArmPose, Bubbling, ContainerLook, Scene, Stream,
+    LIQUID_REFERENCE_PATH_M,
+};
 pub use truth::{FrameTruth, Seen};

@@ -29,6 +29,8 @@ fn coke(liquid_m: f64, foam_m: f64) -> Scene {
         foam_rgb: [205, 175, 135],
         stream: None,
         exposure_gain: 1.0,
+        arm: None,
+        bubbles: Bubbling::NONE,
     }
 }
 
@@ -83,6 +85,24 @@ fn render_liquid_darkens_below_surface_works() {
     assert!(below + 150 < above, "below {below} above {above}");
 }
 
+/// How far the foam's uneven top may lie from its back edge,
+/// px: the spread of `surface::foam_top_m` projected at the back.
+fn foam_spread_px(renderer: &Renderer, scene: &Scene) -> f64 {
+    let (liquid, foam) = (scene.liquid_top_m as f32, scene.foam_top_m as f32);
+    if foam <= liquid {
+        return 0.0;
+    }
+    let spread_m = f64::from(super::surface::foam_top_m(foam, liquid, 1.0) - foam);
+    let r = cup_container().radius_m_at(scene.foam_top_m);
+    // The back of the circle, straight behind the axis from the camera.
+    let lower = renderer.project([0.0, r, scene.foam_top_m - spread_m]);
+    let upper = renderer.project([0.0, r, scene.foam_top_m + spread_m]);
+    match (lower, upper) {
+        (Some(a), Some(b)) => 0.5 * (a.1 - b.1).abs(),
+        _ => f64::INFINITY,
+    }
+}
+
 #[test]
 fn render_mask_surface_where_physics_says_works() {
     // The mask comes from tracing every pixel's ray; the truth from
@@ -114,9 +134,16 @@ fn render_mask_surface_where_physics_says_works() {
                     );
                 };
                 if scene.foam_top_m > liquid {
-                    // Foam from the back of its top down to where the
-                    // front wall meets the liquid surface.
-                    check(Seen::Foam, truth.foam_back_px, "foam");
+                    // Foam from the back of its top (uneven by up to its
+                    // spread each way) down to where the front wall meets
+                    // the liquid surface.
+                    let spread_px = foam_spread_px(&renderer, &scene);
+                    let rows = column_rows(&mask, w, truth.foam_back_px.0 as usize, Seen::Foam);
+                    let top = rows.first().map_or(f64::NAN, |&r| r as f64 + 0.5);
+                    assert!(
+                        (top - truth.foam_back_px.1).abs() <= 1.05 + spread_px,
+                        "camera {name} at {k}: foam from row {top}, spread {spread_px} px, truth {truth:?}"
+                    );
                     check(Seen::Liquid, truth.liquid_front_px, "liquid under foam");
                 } else {
                     let column = truth.liquid_back_px.0 as usize;
@@ -157,9 +184,10 @@ fn render_pixels_change_at_surface_works() {
                             > 12
                     })
                     .unwrap();
+                let spread_px = foam_spread_px(&renderer, &scene);
                 assert!(
-                    (changed as f64 + 0.5 - edge).abs() <= 2.0,
-                    "camera {}: changed from row {changed}, back edge {edge}",
+                    (changed as f64 + 0.5 - edge).abs() <= 2.0 + spread_px,
+                    "camera {}: changed from row {changed}, back edge {edge}, spread {spread_px} px",
                     camera.name
                 );
             }
@@ -413,5 +441,46 @@ fn render_stills_dump() {
             )
             .unwrap();
         }
+    }
+}
+
+#[test]
+fn render_arm_enters_as_the_pour_starts_works() {
+    // Upright, the arm waits out of every camera's view; tipped to pour it
+    // is seen; and the carry ends before a full can pours, so the physics'
+    // fixed pivot is right whenever liquid leaves the lip.
+    let drink = crate::drink::Drink::load("coke").unwrap();
+    let mut world =
+        crate::world::World::new(crate::world::WorldConfig::new(drink, Some(cup_container())))
+            .unwrap();
+    for k in 0..=2000 {
+        world.step(1e-3, CARRY_END_TILT_RAD * f64::from(k) / 2000.0);
+        assert!(
+            world.outflow_ml_s() == 0.0,
+            "pours at {} rad",
+            world.tilt_rad()
+        );
+    }
+    for camera in cameras() {
+        let mut renderer = Renderer::new(&camera, Some(&cup()), 1);
+        let (w, h) = renderer.size();
+        let mut frame = vec![0u8; renderer.frame_bytes()];
+        let mut mask = vec![0u8; w * h];
+        let arm_pixels = |renderer: &mut Renderer, frame: &mut [u8], mask: &mut [u8], tilt: f64| {
+            let mut scene = scene_of(&world);
+            if let Some(arm) = scene.arm.as_mut() {
+                arm.tilt_rad = tilt;
+            }
+            renderer.render_with_mask(&scene, frame, mask);
+            mask.iter().filter(|&&m| m == Seen::Arm as u8).count()
+        };
+        let upright = arm_pixels(&mut renderer, &mut frame, &mut mask, 0.0);
+        let pouring = arm_pixels(&mut renderer, &mut frame, &mut mask, 70f64.to_radians());
+        assert_eq!(upright, 0, "camera {}", camera.name);
+        assert!(
+            pouring > 2000,
+            "camera {}: {pouring} px of arm",
+            camera.name
+        );
     }
 }
