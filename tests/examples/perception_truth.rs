@@ -106,7 +106,6 @@ fn main() -> Result<(), String> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut all = CaseErrors::default();
-    let mut failures = Vec::new();
     for (drink, container, camera) in &cells {
         let mut cell = CaseErrors::default();
         for (case, result) in &results {
@@ -114,67 +113,51 @@ fn main() -> Result<(), String> {
                 continue;
             }
             match result {
-                Ok(e) => {
-                    cell.liquid_pct.extend(&e.liquid_pct);
-                    cell.liquid_bias_pct.extend(&e.liquid_bias_pct);
-                    cell.clear_liquid_pct.extend(&e.clear_liquid_pct);
-                    cell.foam_pct.extend(&e.foam_pct);
-                    cell.empty_pct.extend(&e.empty_pct);
-                    cell.invalid += e.invalid;
-                    cell.failures.extend(e.failures.iter().cloned());
-                }
+                Ok(e) => cell.absorb(e),
                 Err(e) => return Err(format!("{case:?}: {e}")),
             }
         }
-        println!(
-            "| {container} | {camera} | {drink} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
+        print_row(
+            [container.as_str(), camera.as_str(), drink.as_str()],
             seeds.len(),
-            cell.liquid_pct.len() + cell.invalid,
-            percentile(&cell.liquid_pct, 0.5),
-            percentile(&cell.liquid_pct, 0.95),
-            percentile(&cell.liquid_pct, 1.0),
-            percentile(&cell.foam_pct, 0.95),
-            percentile(&cell.foam_pct, 1.0),
-            percentile(&cell.empty_pct, 0.95),
-            percentile(&cell.empty_pct, 1.0),
-            cell.invalid,
-            cell.failures.len(),
-            mean(&cell.liquid_bias_pct),
-            percentile(&cell.clear_liquid_pct, 0.95)
+            &cell,
         );
-        all.liquid_pct.extend(&cell.liquid_pct);
-        all.liquid_bias_pct.extend(&cell.liquid_bias_pct);
-        all.clear_liquid_pct.extend(&cell.clear_liquid_pct);
-        all.foam_pct.extend(&cell.foam_pct);
-        all.empty_pct.extend(&cell.empty_pct);
-        all.invalid += cell.invalid;
-        failures.extend(cell.failures);
+        all.absorb(&cell);
     }
-    println!(
-        "| all | all | all | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
-        seeds.len(),
-        all.liquid_pct.len() + all.invalid,
-        percentile(&all.liquid_pct, 0.5),
-        percentile(&all.liquid_pct, 0.95),
-        percentile(&all.liquid_pct, 1.0),
-        percentile(&all.foam_pct, 0.95),
-        percentile(&all.foam_pct, 1.0),
-        percentile(&all.empty_pct, 0.95),
-        percentile(&all.empty_pct, 1.0),
-        all.invalid,
-        failures.len(),
-        mean(&all.liquid_bias_pct),
-        percentile(&all.clear_liquid_pct, 0.95)
-    );
+    print_row(["all", "all", "all"], seeds.len(), &all);
     println!(
         "\ngoals: liquid p95 <= {:.1} %, foam top p95 <= {:.1} %, empty read <= {:.1} % of the height",
         render_truth::LIQUID_GOAL_PCT,
         render_truth::FOAM_GOAL_PCT,
         render_truth::EMPTY_GOAL_PCT
     );
+    let mut failures = all.failures;
     failures.sort();
     for line in &failures {
         eprintln!("past a goal: {line}");
     }
     Ok(())
+}
+
+/// One line of the table: the row's labels, then its figures.
+fn print_row(labels: [&str; 3], seeds: usize, e: &CaseErrors) {
+    println!(
+        "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
+        labels[0],
+        labels[1],
+        labels[2],
+        seeds,
+        e.liquid_pct.len() + e.invalid,
+        percentile(&e.liquid_pct, 0.5),
+        percentile(&e.liquid_pct, 0.95),
+        percentile(&e.liquid_pct, 1.0),
+        percentile(&e.foam_pct, 0.95),
+        percentile(&e.foam_pct, 1.0),
+        percentile(&e.empty_pct, 0.95),
+        percentile(&e.empty_pct, 1.0),
+        e.invalid,
+        e.failures.len(),
+        mean(&e.liquid_bias_pct),
+        percentile(&e.clear_liquid_pct, 0.95)
+    );
 }

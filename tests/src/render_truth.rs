@@ -68,6 +68,20 @@ pub struct CaseErrors {
     pub failures: Vec<String>,
 }
 
+impl CaseErrors {
+    /// Adds `other`'s frames to these (a table row from its cases, the
+    /// whole table from its rows).
+    pub fn absorb(&mut self, other: &CaseErrors) {
+        self.liquid_pct.extend(&other.liquid_pct);
+        self.clear_liquid_pct.extend(&other.clear_liquid_pct);
+        self.liquid_bias_pct.extend(&other.liquid_bias_pct);
+        self.foam_pct.extend(&other.foam_pct);
+        self.empty_pct.extend(&other.empty_pct);
+        self.invalid += other.invalid;
+        self.failures.extend(other.failures.iter().cloned());
+    }
+}
+
 /// Runs `case`; frames past a goal go to `failures_dir` when given.
 pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, String> {
     let drink = Drink::load(&case.drink).map_err(|e| e.to_string())?;
