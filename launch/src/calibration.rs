@@ -16,7 +16,6 @@
 //! history ([`Calibration::poured_ml_over`]) predicts a dynamic pour.
 
 use nalgebra::{DMatrix, DVector};
-use rt_control::can_model::CanModel;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -185,10 +184,9 @@ impl Calibration {
     /// The can model's outflow over a pour, ml: `tilts` is the tilt
     /// history (time s, tilt degrees, in time order); what stands above
     /// the calibrated equilibrium drains with `drain_time_s`, from a full
-    /// `can` (rt-control's `ExpectedFlow`, with the calibration in place
-    /// of the cylinder).
-    pub fn poured_ml_over(&self, tilts: &[(f64, f64)], can: &CanModel, drain_time_s: f64) -> f64 {
-        let flow_start_deg = can.flow_start_tilt_rad().to_degrees();
+    /// can (rt-control's `ExpectedFlow`, with the calibration in place of
+    /// the cylinder; `can` from `rt-control --limits`).
+    pub fn poured_ml_over(&self, tilts: &[(f64, f64)], can: &CanModel) -> f64 {
         let mut content_ml = can.fill_ml;
         for pair in tilts.windows(2) {
             let [(t0, _), (t1, tilt_deg)] = [pair[0], pair[1]];
@@ -196,9 +194,10 @@ impl Calibration {
             if !(dt_s.is_finite() && dt_s > 0.0 && tilt_deg.is_finite()) {
                 continue;
             }
-            let retained_ml = can.fill_ml - self.equilibrium_poured_ml(tilt_deg, flow_start_deg);
+            let retained_ml =
+                can.fill_ml - self.equilibrium_poured_ml(tilt_deg, can.flow_start_tilt_deg);
             let excess_ml = (content_ml - retained_ml).max(0.0);
-            content_ml -= excess_ml * (1.0 - (-dt_s / drain_time_s.max(1e-3)).exp());
+            content_ml -= excess_ml * (1.0 - (-dt_s / can.drain_time_s.max(1e-3)).exp());
         }
         can.fill_ml - content_ml
     }
@@ -284,6 +283,17 @@ pub fn default_path(drink: &str) -> Result<PathBuf, CalibrationError> {
             .ok_or(CalibrationError::NoDir)?,
     };
     Ok(dir.join(format!("{drink}.toml")))
+}
+
+/// What the controller's can model says of the can a pour starts with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CanModel {
+    /// Full, ml.
+    pub fill_ml: f64,
+    /// The tilt at which a full can starts to pour, degrees.
+    pub flow_start_tilt_deg: f64,
+    /// The time constant the excess over the equilibrium drains with, s.
+    pub drain_time_s: f64,
 }
 
 /// `BINOMIAL[k][j]`: k choose j, for the expansion of a cubic.
@@ -385,7 +395,11 @@ mod tests {
     #[test]
     fn poured_over_a_held_tilt_drains_to_the_calibration_works() {
         let c = Calibration::fit("coke", "bowl", "test", &steps(|a| 4.0 * (a - 30.0))).unwrap();
-        let can = CanModel::SODA_355_ML;
+        let can = CanModel {
+            fill_ml: 355.0,
+            flow_start_tilt_deg: 29.0,
+            drain_time_s: 2.0,
+        };
         // Held at 70 deg for 30 s (20 drain times): all but nothing of
         // f(70) = 160 ml; for 2 s (one drain time): 1 - 1/e of it.
         let held = |s: f64| -> Vec<(f64, f64)> {
@@ -393,8 +407,8 @@ mod tests {
                 .map(|k| (k as f64 * 0.01, 70.0))
                 .collect()
         };
-        assert!((c.poured_ml_over(&held(30.0), &can, 2.0) - 160.0).abs() < 1e-3);
-        let short = c.poured_ml_over(&held(2.0), &can, 2.0);
+        assert!((c.poured_ml_over(&held(30.0), &can) - 160.0).abs() < 1e-3);
+        let short = c.poured_ml_over(&held(2.0), &can);
         assert!(
             (short - 160.0 * (1.0 - (-1.0f64).exp())).abs() < 1e-6,
             "{short}"

@@ -718,19 +718,25 @@ fn run_cell(
             Ok(c) => {
                 summary.predicted_volume_ml_calibrated =
                     c.volume_ml_at(summary.max_tilt_deg).map(|v| round(v, 1));
-                // The commanded can is rt-control's, draining as its
-                // estimator's can model does.
+                // The can drains as the cell's rt-control's can model
+                // does (`rt-control --limits`).
                 let tilts: Vec<(f64, f64)> = series
                     .rows()
                     .iter()
                     .map(|r| (r.time_s, r.tilt_deg))
                     .collect();
-                let drain_time_s = rt_control::level_estimator::EstimatorConfig::default()
-                    .drain_time_ms as f64
-                    * 1e-3;
-                let can = rt_control::can_model::CanModel::SODA_355_ML;
-                summary.predicted_volume_ml_calibrated_flow =
-                    Some(round(c.poured_ml_over(&tilts, &can, drain_time_s), 1));
+                match Catalogue::limits_of(control_bin, p.controller_config.as_deref()) {
+                    Ok(l) => {
+                        let can = crate::calibration::CanModel {
+                            fill_ml: l.can_fill_ml,
+                            flow_start_tilt_deg: l.can_flow_start_tilt_deg,
+                            drain_time_s: l.drain_time_ms as f64 * 1e-3,
+                        };
+                        summary.predicted_volume_ml_calibrated_flow =
+                            Some(round(c.poured_ml_over(&tilts, &can), 1));
+                    }
+                    Err(e) => eprintln!("pour: no can model for the calibrated outflow: {e}"),
+                }
                 summary.calibration_file = Some(path.display().to_string());
             }
             Err(e) => eprintln!("pour: the volume calibration was not used: {e}"),

@@ -45,8 +45,10 @@ struct Args {
     #[arg(long)]
     check_config: bool,
     /// Print the limits a request is held to (capacity level and margin,
-    /// the can's fill) as one JSON object, then exit: what `pour` tells
-    /// the operator before it asks for more than the controller gives.
+    /// the can's fill) and the can model (where a full can starts to pour,
+    /// its drain time) as one JSON object, then exit: what `pour` tells
+    /// the operator before it asks for more than the controller gives, and
+    /// what its calibrated volume prediction drains as.
     #[arg(long)]
     limits: bool,
 }
@@ -84,6 +86,8 @@ fn main() -> ExitCode {
             "capacity_level": config.capacity_level,
             "capacity_margin": config.capacity_margin,
             "can_fill_ml": config.can.fill_ml,
+            "can_flow_start_tilt_deg": config.can.flow_start_tilt_rad().to_degrees(),
+            "drain_time_ms": config.estimator.drain_time_ms,
         });
         println!("{limits}");
         return ExitCode::SUCCESS;

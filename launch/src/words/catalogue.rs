@@ -154,6 +154,20 @@ pub struct ControllerLimits {
     pub capacity_margin: f64,
     /// What the can holds when full, ml.
     pub can_fill_ml: f64,
+    /// The controller's can model: the tilt at which a full can starts to
+    /// pour, degrees, and the time constant its excess drains with, ms.
+    #[serde(default = "default_flow_start_tilt_deg")]
+    pub can_flow_start_tilt_deg: f64,
+    #[serde(default = "default_drain_time_ms")]
+    pub drain_time_ms: u64,
+}
+
+fn default_flow_start_tilt_deg() -> f64 {
+    ControllerLimits::default().can_flow_start_tilt_deg
+}
+
+fn default_drain_time_ms() -> u64 {
+    ControllerLimits::default().drain_time_ms
 }
 
 impl Default for ControllerLimits {
@@ -163,6 +177,8 @@ impl Default for ControllerLimits {
             capacity_level: 0.92,
             capacity_margin: 0.01,
             can_fill_ml: 355.0,
+            can_flow_start_tilt_deg: 28.92,
+            drain_time_ms: 2000,
         }
     }
 }
@@ -198,13 +214,22 @@ impl Catalogue {
     /// be configured).
     pub fn from_cell(dir: &Path, controller_config: Option<&Path>) -> Result<Self, CatalogueError> {
         let list: SimList = ask_json(&sibling(dir, "pour-sim")?, &["--list", "--json"])?;
+        let limits = Catalogue::limits_of(&sibling(dir, "rt-control")?, controller_config)?;
+        Catalogue::new(list.drinks, list.containers, limits)
+    }
+
+    /// What the cell's rt-control (under `controller_config`) holds a
+    /// request to, and its can model.
+    pub fn limits_of(
+        control_bin: &Path,
+        controller_config: Option<&Path>,
+    ) -> Result<ControllerLimits, CatalogueError> {
         let mut args = vec!["--limits".to_string()];
         if let Some(path) = controller_config {
             args.extend(["--config".to_string(), path.display().to_string()]);
         }
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        let limits: ControllerLimits = ask_json(&sibling(dir, "rt-control")?, &args)?;
-        Catalogue::new(list.drinks, list.containers, limits)
+        ask_json(control_bin, &args)
     }
 
     /// One container of the cell whose pour-sim is `sim_bin`, with its
