@@ -664,6 +664,81 @@ fn wall_extent(
     (best.1 > best.0 + WALL_MIN_ROWS as usize / 2).then_some((best.0 as f32, best.1 as f32 + 1.0))
 }
 
+/// The centre column's grey is the mean of this many columns either side
+/// as well: less noise.
+const LINE_HALF_COLUMNS: usize = 2;
+/// A line is compared with the rows this far above and below it (a line
+/// stands out from both, a step from one only).
+const LINE_REACH_ROWS: usize = 3;
+/// A line stands out this much from both sides, grey levels.
+const LINE_MIN_RIDGE_GREY: f32 = 6.0;
+
+/// The centre column of a frame as thin bright (`bright`) or dark lines
+/// crossing it are measured: [`ellipse_crossings`], [`strongest_dark_line`].
+struct CentreColumn<'a, 'p> {
+    frame: &'a Rgb8<'p>,
+    x0: usize,
+    x1: usize,
+    bright: bool,
+}
+
+impl<'a, 'p> CentreColumn<'a, 'p> {
+    fn new(frame: &'a Rgb8<'p>, centre_x: f32, bright: bool) -> CentreColumn<'a, 'p> {
+        let xc = centre_x as usize;
+        CentreColumn {
+            frame,
+            x0: xc.saturating_sub(LINE_HALF_COLUMNS),
+            x1: (xc + LINE_HALF_COLUMNS).min(frame.width - 1),
+            bright,
+        }
+    }
+
+    fn profile(&self, y: usize) -> f32 {
+        (self.x0..=self.x1)
+            .map(|x| self.frame.grey(x, y))
+            .sum::<f32>()
+            / (self.x1 - self.x0 + 1) as f32
+    }
+
+    /// How far row `y` stands out from both sides: a line does, a step (the
+    /// table's edge against the wall behind) only from one.
+    fn ridge(&self, y: usize) -> f32 {
+        let sign = if self.bright { 1.0 } else { -1.0 };
+        let (above, here, below) = (
+            self.profile(y - LINE_REACH_ROWS),
+            self.profile(y),
+            self.profile(y + LINE_REACH_ROWS),
+        );
+        (sign * (here - above)).min(sign * (here - below))
+    }
+
+    /// The rows searched between `from` and `to`: a peak's neighbours are
+    /// ridges too, so rows a reach and one more away must be in the image.
+    fn rows(&self, from: f32, to: f32) -> (usize, usize) {
+        let y0 = (from.max((LINE_REACH_ROWS + 1) as f32)) as usize;
+        let y1 = (to.max(0.0) as usize).min(self.frame.height.saturating_sub(LINE_REACH_ROWS + 2));
+        (y0, y1)
+    }
+
+    /// The strongest ridge of rows `y0..y1` that is a local peak, at least
+    /// `apart` rows from `skip` when given.
+    fn peak(&self, (y0, y1): (usize, usize), skip: Option<(usize, usize)>) -> Option<usize> {
+        (y0..y1)
+            .filter(|&y| skip.is_none_or(|(s, apart)| y.abs_diff(s) >= apart))
+            .map(|y| (y, self.ridge(y)))
+            .filter(|&(y, r)| {
+                r > LINE_MIN_RIDGE_GREY && r >= self.ridge(y - 1) && r >= self.ridge(y + 1)
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(y, _)| y)
+    }
+
+    /// Row `y`'s line to sub-pixel precision.
+    fn at(&self, y: usize) -> f32 {
+        y as f32 + 0.5 + subpixel(self.ridge(y - 1), self.ridge(y), self.ridge(y + 1))
+    }
+}
+
 /// Rows where a thin bright (`bright`) or dark line crosses the centre
 /// column twice between rows `from` and `to`: the two strongest ridges at
 /// least a few rows apart, top first, to sub-pixel precision.
@@ -674,52 +749,19 @@ fn ellipse_crossings(
     to: f32,
     bright: bool,
 ) -> Option<(f32, f32)> {
-    /// The centre column's grey is the mean of this many columns either
-    /// side as well: less noise.
-    const HALF_COLUMNS: usize = 2;
-    /// A line is compared with the rows this far above and below it (a
-    /// line stands out from both, a step from one only).
-    const REACH_ROWS: usize = 3;
-    /// A crossing stands out this much from both sides, grey levels.
-    const MIN_RIDGE_GREY: f32 = 6.0;
     /// The two crossings lie at least this many rows apart (one line is
     /// one crossing).
     const MIN_APART_ROWS: usize = 4;
     /// Fewer rows than this to search hold no two crossings.
     const MIN_SPAN_ROWS: usize = 6;
-    let xc = centre_x as usize;
-    let x0 = xc.saturating_sub(HALF_COLUMNS);
-    let x1 = (xc + HALF_COLUMNS).min(frame.width - 1);
-    let profile = |y: usize| -> f32 {
-        (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
-    };
-    // A line stands out from both sides; a step (the table's edge against
-    // the wall behind) only from one.
-    let ridge = |y: usize| -> f32 {
-        let sign = if bright { 1.0 } else { -1.0 };
-        let (above, here, below) = (profile(y - REACH_ROWS), profile(y), profile(y + REACH_ROWS));
-        (sign * (here - above)).min(sign * (here - below))
-    };
-    // A peak's neighbours are ridges too: rows a reach and one more away
-    // must be in the image.
-    let y0 = (from.max((REACH_ROWS + 1) as f32)) as usize;
-    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(REACH_ROWS + 2));
-    if y1 <= y0 + MIN_SPAN_ROWS {
+    let column = CentreColumn::new(frame, centre_x, bright);
+    let rows = column.rows(from, to);
+    if rows.1 <= rows.0 + MIN_SPAN_ROWS {
         return None;
     }
-    let peaks = |skip: Option<usize>| {
-        (y0..y1)
-            .filter(|&y| skip.is_none_or(|s| y.abs_diff(s) >= MIN_APART_ROWS))
-            .map(|y| (y, ridge(y)))
-            .filter(|&(y, r)| r > MIN_RIDGE_GREY && r >= ridge(y - 1) && r >= ridge(y + 1))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(y, _)| y)
-    };
-    let first = peaks(None)?;
-    let second = peaks(Some(first))?;
-    let at = |y: usize| y as f32 + 0.5 + subpixel(ridge(y - 1), ridge(y), ridge(y + 1));
-    let (a, b) = (at(first.min(second)), at(first.max(second)));
-    Some((a, b))
+    let first = column.peak(rows, None)?;
+    let second = column.peak(rows, Some((first, MIN_APART_ROWS)))?;
+    Some((column.at(first.min(second)), column.at(first.max(second))))
 }
 
 /// The base's crossings of the centre column when its back is hidden: a
@@ -750,32 +792,12 @@ fn base_behind_rim(frame: &Rgb8, centre_x: f32, rim_front_px: f32, to: f32) -> O
 /// column between rows `from` and `to`, as [`ellipse_crossings`] measures
 /// a line, or `None`.
 fn strongest_dark_line(frame: &Rgb8, centre_x: f32, from: f32, to: f32) -> Option<f32> {
-    /// As in [`ellipse_crossings`]: columns averaged either side, rows
-    /// compared above and below, the least contrast of a line.
-    const HALF_COLUMNS: usize = 2;
-    const REACH_ROWS: usize = 3;
-    const MIN_RIDGE_GREY: f32 = 6.0;
-    let xc = centre_x as usize;
-    let x0 = xc.saturating_sub(HALF_COLUMNS);
-    let x1 = (xc + HALF_COLUMNS).min(frame.width - 1);
-    let profile = |y: usize| -> f32 {
-        (x0..=x1).map(|x| frame.grey(x, y)).sum::<f32>() / (x1 - x0 + 1) as f32
-    };
-    let ridge = |y: usize| -> f32 {
-        let (above, here, below) = (profile(y - REACH_ROWS), profile(y), profile(y + REACH_ROWS));
-        (above - here).min(below - here)
-    };
-    let y0 = (from.max((REACH_ROWS + 1) as f32)) as usize;
-    let y1 = (to.max(0.0) as usize).min(frame.height.saturating_sub(REACH_ROWS + 2));
-    if y1 <= y0 + 1 {
+    let column = CentreColumn::new(frame, centre_x, false);
+    let rows = column.rows(from, to);
+    if rows.1 <= rows.0 + 1 {
         return None;
     }
-    let y = (y0..y1)
-        .map(|y| (y, ridge(y)))
-        .filter(|&(y, r)| r > MIN_RIDGE_GREY && r >= ridge(y - 1) && r >= ridge(y + 1))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(y, _)| y)?;
-    Some(y as f32 + 0.5 + subpixel(ridge(y - 1), ridge(y), ridge(y + 1)))
+    column.peak(rows, None).map(|y| column.at(y))
 }
 
 /// Peak offset of a parabola through three samples, in (-0.5, 0.5).

@@ -86,12 +86,7 @@ fn analyze_real_photos_levels_works() {
         let all = measure_all(&dir, with_mask).expect("the photos and truth.json read");
         assert_eq!(all.len(), 9, "nine photos in truth.json");
         table(if with_mask { "with mask" } else { "no mask" }, &all);
-        let coloured: Vec<Measured> = all
-            .iter()
-            .filter(|m| m.truth.file.starts_with("siv_"))
-            .cloned()
-            .collect();
-        let (mean, worst) = summary(&coloured);
+        let (mean, worst) = coloured_summary(&all);
         println!("coloured drinks: mean {mean:.1}, worst {worst:.1}");
         assert!(
             mean <= COLOURED_MEAN_PCT && worst <= COLOURED_WORST_PCT,
@@ -173,16 +168,22 @@ fn analyze_real_photos_reference_stand_ins_works() {
                 );
             }
         }
-        let coloured: Vec<Measured> = all
-            .iter()
-            .filter(|m| m.truth.file.starts_with("siv_"))
-            .cloned()
-            .collect();
-        let (mean, worst) = summary(&coloured);
+        let (mean, worst) = coloured_summary(&all);
         assert!(
             mean <= COLOURED_MEAN_PCT && worst <= COLOURED_WORST_PCT,
             "{stand_in:?}: mean {mean:.1}, worst {worst:.1}"
         );
         check_unsure_when_off(&all);
     }
+}
+
+/// Mean and worst |error| over the coloured drinks (files `siv_*`), whose
+/// level the photo test holds to the tighter tolerance.
+fn coloured_summary(all: &[Measured]) -> (f32, f32) {
+    let coloured: Vec<Measured> = all
+        .iter()
+        .filter(|m| m.truth.file.starts_with("siv_"))
+        .cloned()
+        .collect();
+    summary(&coloured)
 }
