@@ -492,6 +492,7 @@ pub fn find_container_near(
     let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
     let Some((bottom_back, bottom_front)) =
         ellipse_crossings(frame, centre, base_from, base_to, false)
+            .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
             .or_else(|| base_behind_rim(frame, centre, rim_front, base_to))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
@@ -762,6 +763,31 @@ fn ellipse_crossings(
     let first = column.peak(rows, None)?;
     let second = column.peak(rows, Some((first, MIN_APART_ROWS)))?;
     Some((column.at(first.min(second)), column.at(first.max(second))))
+}
+
+/// The base's crossings of the centre column when one of them is too faint
+/// to see (its back, seen through the glass against a dark table): a
+/// cylinder's walls end at the base ellipse's widest row (`walls_end_px`),
+/// so the one crossing seen, the strongest dark line in `search`, has its
+/// partner as far on the other side. `None` unless the ellipse is as
+/// round as a base under that rim can be: flatter than the rim's is not,
+/// and more than `MAX_TO_RIM` times as round is a line of the table.
+fn base_about_walls_end(
+    frame: &Rgb8,
+    centre_x: f32,
+    (from, to): (f32, f32),
+    walls_end_px: f32,
+    rim_half_minor_px: f32,
+) -> Option<(f32, f32)> {
+    /// The base's half minor axis over the rim's, at most: camera 2 (22 cm
+    /// up, 40 cm away) sees the cup's base about 1.7 times as round.
+    const MAX_TO_RIM: f32 = 2.2;
+    let seen = strongest_dark_line(frame, centre_x, from, to)?;
+    let half_minor = (walls_end_px - seen).abs();
+    if !(rim_half_minor_px..=MAX_TO_RIM * rim_half_minor_px).contains(&half_minor) {
+        return None;
+    }
+    Some((walls_end_px - half_minor, walls_end_px + half_minor))
 }
 
 /// The base's crossings of the centre column when its back is hidden: a

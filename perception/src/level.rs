@@ -9,12 +9,13 @@
 //! of the container's height.
 //!
 //! The camera's auto-exposure drifts by a few percent between the reference
-//! and a later frame, and the room's light with it: every frame is compared
-//! with the reference scaled by the gain measured on the background beside
-//! the container ([`exposure_ratio`]), where nothing is ever poured.
+//! and a later frame, the room's light with it, and the arm's shadow
+//! darkens part of the table: every frame is compared with the reference
+//! scaled by the gain measured on the background beside the container,
+//! row by row (`exposure.rs`), where nothing is ever poured.
 //!
 //! [`measure_levels`] runs in steps, one function each, top to bottom:
-//! the exposure gain ([`exposure_ratio`]), the `Window` searched, the
+//! the exposure gain (`exposure.rs`), the `Window` searched, the
 //! statistics of each of its rows (`measure_row`), the threshold of a
 //! changed row from the noise above the rim (`changed_row_threshold`), the
 //! top of the contents (`contents_top`), the back edge there (`back_edge`),
@@ -33,6 +34,7 @@
 
 use crate::confidence;
 use crate::container::Intrinsics;
+use crate::exposure::exposure_ratio;
 use crate::{ContainerView, Rgb8};
 use std::ops::Range;
 
@@ -58,28 +60,6 @@ const OCCLUDER_ROWS: usize = 3;
 /// A pixel's channels saturate at the top of their 8 bits: the reference
 /// scaled up by the exposure gain cannot show more.
 const SATURATED_GREY: f32 = 255.0;
-
-// The background beside the container, for the exposure gain.
-
-/// Background columns start this far out from each wall, px: clear of the
-/// glass's refraction and of the stream, which falls inside.
-const BACKGROUND_NEAR_PX: usize = 6;
-/// ... and end this far out, px: the background right beside the container.
-const BACKGROUND_FAR_PX: usize = 24;
-/// Every other row and column: plenty of pixels for a median, at a quarter
-/// of the reads.
-const BACKGROUND_STEP_PX: usize = 2;
-/// Reference grey levels a ratio is taken on: darker ones are mostly
-/// noise, brighter ones may be clipped.
-const EXPOSURE_GREY: Range<f32> = 16.0..240.0;
-/// Fewer usable background pixels than this: too little seen, gain 1.
-const EXPOSURE_MIN_PIXELS: usize = 32;
-/// Lowest gain believed: far beyond the camera's drift (a few %) and the
-/// room's light (0.88-1.10 in sim/data/cameras), it only caps a background
-/// that itself changed (a hand beside the container).
-const EXPOSURE_RATIO_MIN: f32 = 0.5;
-/// Highest gain believed, as `EXPOSURE_RATIO_MIN`.
-const EXPOSURE_RATIO_MAX: f32 = 2.0;
 
 // The window searched.
 
@@ -123,6 +103,29 @@ const FOAM_AS_BRIGHT_RATIO: f32 = 0.9;
 /// ... with its own colour: a chroma this much above the reference's
 /// (cream before a white wall).
 const FOAM_OWN_CHROMA: f32 = 0.1;
+
+// The arm's shadow.
+
+/// A piece of a row whose brightness over the reference's lies within this
+/// may be in the arm's shadow. The lamp gives 0.3-0.7 of the light at the
+/// container (the camera files' `[lamp] share`), so a full shadow leaves
+/// 0.3-0.7; below 0.4 a dark drink is the likelier (coke reads 0.3-0.35
+/// against the table), and the top is a clear step past the exposure's
+/// drift.
+const SHADOW_RATIO: Range<f32> = 0.4..0.97;
+/// ... when its chroma changed by no more than this (a soda's tint or a
+/// dark drink's brown changes it more).
+const SHADOW_CHROMA_MAX: f32 = 0.06;
+/// A piece from `SHADOW_RATIO`'s top to this is lit (the exposure's drift):
+/// it keeps the frame's gain.
+const SHADOW_LIT_RATIO: f32 = 1.03;
+/// The arm mirrored in the glass's back wall brightens what is behind it
+/// by up to this, in its colour.
+const REFLECTION_MAX_RATIO: f32 = 1.12;
+/// The band is cut in this many pieces, each with its own factor ...
+const SHADOW_PIECES: usize = 5;
+/// ... of at least this many pixels (a narrower band: no shadow taken out).
+const SHADOW_PIECE_MIN_PX: usize = 6;
 
 // The noise floor above the rim.
 
@@ -263,7 +266,7 @@ pub struct Levels {
 /// Buffers reused from frame to frame.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    /// Background brightness ratios, for the exposure gain.
+    /// Background brightness ratios, for the frame's one gain.
     gain: Vec<f32>,
     band: BandBuffers,
     rows: Rows,
@@ -456,13 +459,20 @@ pub fn measure_levels(
     camera: &Intrinsics,
     scratch: &mut Scratch,
 ) -> Levels {
-    // Compare with the reference as the frame's exposure would show it.
-    let gain = exposure_ratio(reference, frame, view, scratch);
+    // Compare with the reference as the frame's light would show it.
+    let gain = exposure_ratio(reference, frame, view, &mut scratch.gain);
     let Some(window) = Window::of(view, frame) else {
         return Levels::default();
     };
     measure_rows(reference, frame, gain, &window, scratch);
-    let threshold = changed_row_threshold(reference, frame, gain, view, &window, &mut scratch.band);
+    let threshold = changed_row_threshold(
+        reference,
+        frame,
+        gain,
+        &window,
+        noise_floor_rows(view),
+        &mut scratch.band,
+    );
     let rim = RimHighlight::of(view);
     let start = below_occluder(&scratch.rows.change, threshold, &window);
     let Some(top) = contents_top(&scratch.rows.change, threshold, &window, start, rim) else {
@@ -504,7 +514,7 @@ fn measure_rows(reference: &Rgb8, frame: &Rgb8, gain: f32, window: &Window, scra
     }
 }
 
-/// The reference's colour at (x, y) as a frame taken at `gain` would show
+/// The reference's colour at (x, y) as the frame's light there would show
 /// it.
 fn as_exposed(reference: &Rgb8, gain: f32, x: usize, y: usize) -> [f32; 3] {
     reference.rgb(x, y).map(|c| (c * gain).min(SATURATED_GREY))
@@ -531,15 +541,24 @@ fn measure_row(
         buffers.ratio.push(fg / rg.max(1.0));
         buffers.chroma_gain.push(chroma(f) - chroma(r));
     }
-    let strong = percentile(&mut buffers.change, STRONG_CHANGE_PERCENTILE);
-    let change = if strong > STRONG_CHANGE_SUM {
-        strong
-    } else {
-        percentile(&mut buffers.change, CHANGE_PERCENTILE)
-    };
+    let mut change = row_change(&mut buffers.change);
     // Medians: the stream in front of the foam must not outvote it.
-    let ratio = median(&mut buffers.ratio);
+    let mut ratio = median(&mut buffers.ratio);
     let chroma_gain = median(&mut buffers.chroma_gain);
+    if let Some(shadow) = row_shadow(reference, frame, gain, band.clone(), y, buffers) {
+        let in_shadow = row_change(band_change(
+            reference,
+            frame,
+            &shadow,
+            band.clone(),
+            y,
+            buffers,
+        ));
+        if in_shadow < change {
+            change = in_shadow;
+            ratio /= shadow.mean_relative(gain);
+        }
+    }
     let frame_chroma = median_over(
         &mut buffers.values,
         band.clone().map(|x| chroma(frame.rgb(x, y))),
@@ -565,24 +584,30 @@ fn changed_row_threshold(
     reference: &Rgb8,
     frame: &Rgb8,
     gain: f32,
-    view: &ContainerView,
     window: &Window,
+    floor_rows: Range<usize>,
     buffers: &mut BandBuffers,
 ) -> f32 {
-    let above_rim =
-        (view.rim_row_px - view.rim_half_minor_px - NOISE_GAP_ABOVE_RIM_PX).max(0.0) as usize;
-    let floor_rows = above_rim.saturating_sub(NOISE_ROWS)..above_rim;
     buffers.values.clear();
     for y in floor_rows {
-        buffers.change.clear();
-        for x in window.band.clone() {
-            let f = frame.rgb(x, y);
-            let r = as_exposed(reference, gain, x, y);
-            buffers.change.push(colour_change(f, r));
+        let band = window.band.clone();
+        let mut floor = percentile(
+            band_change(
+                reference,
+                frame,
+                &Shadow::none(gain),
+                band.clone(),
+                y,
+                buffers,
+            ),
+            CHANGE_PERCENTILE,
+        );
+        // The arm's shadow on the table above the rim is no noise.
+        if let Some(shadow) = row_shadow(reference, frame, gain, band.clone(), y, buffers) {
+            let in_shadow = band_change(reference, frame, &shadow, band, y, buffers);
+            floor = floor.min(percentile(in_shadow, CHANGE_PERCENTILE));
         }
-        buffers
-            .values
-            .push(percentile(&mut buffers.change, CHANGE_PERCENTILE));
+        buffers.values.push(floor);
     }
     let noise_floor = if buffers.values.is_empty() {
         0.0
@@ -590,6 +615,136 @@ fn changed_row_threshold(
         median(&mut buffers.values).min(NOISE_FLOOR_MAX_SUM)
     };
     CHANGED_ROW_MIN_SUM.max(noise_floor + NOISE_MARGIN_SUM)
+}
+
+/// A row's change from its pixels' changes: the median where most of them
+/// changed strongly (a dark drink, foam), else `CHANGE_PERCENTILE`.
+fn row_change(changes: &mut [f32]) -> f32 {
+    let strong = percentile(changes, STRONG_CHANGE_PERCENTILE);
+    if strong > STRONG_CHANGE_SUM {
+        strong
+    } else {
+        percentile(changes, CHANGE_PERCENTILE)
+    }
+}
+
+/// Each pixel's change on row `y` of `band` against the reference in the
+/// light `shadow` gives, in `buffers.change`.
+fn band_change<'a>(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    shadow: &Shadow,
+    band: Range<usize>,
+    y: usize,
+    buffers: &'a mut BandBuffers,
+) -> &'a mut [f32] {
+    buffers.change.clear();
+    for x in band {
+        let f = frame.rgb(x, y);
+        let r = as_exposed(reference, shadow.gain_at(x), x, y);
+        buffers.change.push(colour_change(f, r));
+    }
+    &mut buffers.change
+}
+
+/// The light on one row: the frame's gain, times the arm's shadow's (or
+/// reflection's) factor, measured on `SHADOW_PIECES` pieces of the band
+/// and interpolated between their centres (a soft shadow's edge crossing
+/// the band).
+#[derive(Debug, Clone, Copy)]
+struct Shadow {
+    centre_px: [f32; SHADOW_PIECES],
+    gain: [f32; SHADOW_PIECES],
+}
+
+impl Shadow {
+    /// No shadow: the frame's gain everywhere.
+    fn none(gain: f32) -> Shadow {
+        Shadow {
+            centre_px: std::array::from_fn(|k| k as f32),
+            gain: [gain; SHADOW_PIECES],
+        }
+    }
+
+    fn gain_at(&self, x: usize) -> f32 {
+        let x = x as f32;
+        let c = &self.centre_px;
+        if x <= c[0] {
+            return self.gain[0];
+        }
+        for k in 1..SHADOW_PIECES {
+            if x <= c[k] {
+                let t = (x - c[k - 1]) / (c[k] - c[k - 1]).max(1e-3);
+                return self.gain[k - 1] + t * (self.gain[k] - self.gain[k - 1]);
+            }
+        }
+        self.gain[SHADOW_PIECES - 1]
+    }
+
+    /// The mean factor over the band, relative to the frame's gain.
+    fn mean_relative(&self, gain: f32) -> f32 {
+        self.gain.iter().sum::<f32>() / SHADOW_PIECES as f32 / gain.max(1e-3)
+    }
+}
+
+/// The arm's shadow (or its reflection in the glass) on row `y`: on each
+/// piece of the band where the row is darker (or brighter) than the
+/// reference by about one factor (the piece's median) and keeps its colour
+/// (the room's light still falls in a shadow, the lamp's not). A dark drink
+/// darkens far more and browns, a tinted one changes the colour, a clear
+/// one shifts the background rather than dimming it, foam brightens more.
+/// A piece that is none of this keeps the frame's gain; `None` when no
+/// piece is in a shadow.
+fn row_shadow(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    gain: f32,
+    band: Range<usize>,
+    y: usize,
+    buffers: &mut BandBuffers,
+) -> Option<Shadow> {
+    let width = band.len() / SHADOW_PIECES;
+    if width < SHADOW_PIECE_MIN_PX {
+        return None;
+    }
+    let mut shadow = Shadow::none(gain);
+    let mut any = false;
+    for k in 0..SHADOW_PIECES {
+        let start = band.start + k * width;
+        let end = if k + 1 == SHADOW_PIECES {
+            band.end
+        } else {
+            start + width
+        };
+        buffers.ratio.clear();
+        buffers.chroma_gain.clear();
+        for x in start..end {
+            let f = frame.rgb(x, y);
+            let r = as_exposed(reference, gain, x, y);
+            buffers.ratio.push(grey_of(f) / grey_of(r).max(1.0));
+            buffers.chroma_gain.push(chroma(f) - chroma(r));
+        }
+        shadow.centre_px[k] = (start + end) as f32 / 2.0;
+        let factor = median(&mut buffers.ratio);
+        let same_colour = median(&mut buffers.chroma_gain).abs() <= SHADOW_CHROMA_MAX;
+        let lit = (SHADOW_RATIO.end..=SHADOW_LIT_RATIO).contains(&factor);
+        if same_colour && !lit && (SHADOW_RATIO.start..=REFLECTION_MAX_RATIO).contains(&factor) {
+            shadow.gain[k] = gain * factor;
+            any = true;
+        }
+    }
+    any.then_some(shadow)
+}
+
+fn grey_of(rgb: [f32; 3]) -> f32 {
+    (rgb[0] + rgb[1] + rgb[2]) / 3.0
+}
+
+/// The rows above the rim the noise floor is measured on.
+fn noise_floor_rows(view: &ContainerView) -> Range<usize> {
+    let above_rim =
+        (view.rim_row_px - view.rim_half_minor_px - NOISE_GAP_ABOVE_RIM_PX).max(0.0) as usize;
+    above_rim.saturating_sub(NOISE_ROWS)..above_rim
 }
 
 /// Where the search for the contents starts: the window's top, or, when an
@@ -960,40 +1115,92 @@ fn chroma(rgb: [f32; 3]) -> f32 {
     (max - min) / ((rgb[0] + rgb[1] + rgb[2]) / 3.0).max(1.0)
 }
 
-/// How much brighter `frame` is than `reference` overall (the camera's
-/// auto-exposure and the room's light drift): the median ratio of grey
-/// levels over the background beside the container, where nothing is
-/// poured. 1 when too little of it is seen.
-pub fn exposure_ratio(
-    reference: &Rgb8,
-    frame: &Rgb8,
-    view: &ContainerView,
-    scratch: &mut Scratch,
-) -> f32 {
-    let h = frame.height;
-    let y0 = (view.rim_row_px - view.rim_half_minor_px).max(0.0) as usize;
-    let y1 = ((view.bottom_row_px + view.bottom_half_minor_px) as usize).min(h);
-    // Clear of the glass's refraction and of the stream, which falls inside.
-    let left = view.left_px as usize;
-    let right = view.right_px as usize;
-    let columns = [
-        left.saturating_sub(BACKGROUND_FAR_PX)..left.saturating_sub(BACKGROUND_NEAR_PX),
-        (right + BACKGROUND_NEAR_PX).min(frame.width)..(right + BACKGROUND_FAR_PX).min(frame.width),
-    ];
-    scratch.gain.clear();
-    for y in (y0..y1).step_by(BACKGROUND_STEP_PX) {
-        for xs in &columns {
-            for x in xs.clone().step_by(BACKGROUND_STEP_PX) {
-                let r = reference.grey(x, y);
-                if EXPOSURE_GREY.contains(&r) {
-                    scratch.gain.push(frame.grey(x, y) / r);
-                }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: usize = 60;
+
+    /// One row of wood-like texture, and the same row changed by `f`.
+    fn rows(f: impl Fn(usize, [u8; 3]) -> [u8; 3]) -> (Vec<u8>, Vec<u8>) {
+        let reference: Vec<[u8; 3]> = (0..W)
+            .map(|x| {
+                let t = (x as f32 * 0.7).sin() * 20.0;
+                [(150.0 + t) as u8, (110.0 + t) as u8, (80.0 + t) as u8]
+            })
+            .collect();
+        let frame: Vec<u8> = reference
+            .iter()
+            .enumerate()
+            .flat_map(|(x, &p)| f(x, p))
+            .collect();
+        (reference.concat(), frame)
+    }
+
+    fn scaled(p: [u8; 3], g: f32) -> [u8; 3] {
+        p.map(|c| (f32::from(c) * g).round() as u8)
+    }
+
+    /// The row's change without and with the shadow taken out, and
+    /// whether one was found.
+    fn changes(f: impl Fn(usize, [u8; 3]) -> [u8; 3]) -> (f32, f32, bool) {
+        // Three rows (an image is at least 3 x 3), the middle one measured.
+        let (reference, frame) = rows(f);
+        let (reference, frame) = (reference.repeat(3), frame.repeat(3));
+        let reference = Rgb8::new(W, 3, &reference).unwrap();
+        let frame = Rgb8::new(W, 3, &frame).unwrap();
+        let mut buffers = BandBuffers::default();
+        let band = 5..55;
+        let plain = row_change(band_change(
+            &reference,
+            &frame,
+            &Shadow::none(1.0),
+            band.clone(),
+            1,
+            &mut buffers,
+        ));
+        match row_shadow(&reference, &frame, 1.0, band.clone(), 1, &mut buffers) {
+            Some(shadow) => {
+                let left = row_change(band_change(
+                    &reference,
+                    &frame,
+                    &shadow,
+                    band,
+                    1,
+                    &mut buffers,
+                ));
+                (plain, left, true)
             }
+            None => (plain, plain, false),
         }
     }
-    if scratch.gain.len() < EXPOSURE_MIN_PIXELS {
-        return 1.0;
+
+    #[test]
+    fn shadow_edge_across_the_band_is_taken_out() {
+        // Lit on the left, 0.6 on the right, a soft edge between.
+        let (plain, left, found) = changes(|x, p| {
+            let t = ((x as f32 - 25.0) / 10.0).clamp(0.0, 1.0);
+            scaled(p, 1.0 - 0.4 * t)
+        });
+        assert!(found);
+        assert!(plain > CHANGED_ROW_MIN_SUM, "{plain}");
+        assert!(left < CHANGED_ROW_MIN_SUM, "{left}");
     }
-    let gain = median(&mut scratch.gain);
-    gain.clamp(EXPOSURE_RATIO_MIN, EXPOSURE_RATIO_MAX)
+
+    #[test]
+    fn dark_drink_is_no_shadow() {
+        // Cola: a third of the light, and brown.
+        let (plain, left, _) = changes(|_, p| [p[0] / 3, p[1] / 5, p[2] / 8]);
+        assert!(plain > STRONG_CHANGE_SUM, "{plain}");
+        assert_eq!(plain, left);
+    }
+
+    #[test]
+    fn tinted_drink_is_no_shadow() {
+        // A yellow-green soda: darker in blue and red, the colour changed.
+        let (plain, left, found) = changes(|_, p| scaled([p[0], p[1], p[2] / 3], 0.85));
+        assert!(!found);
+        assert_eq!(plain, left);
+        assert!(plain > CHANGED_ROW_MIN_SUM);
+    }
 }

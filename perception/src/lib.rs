@@ -15,6 +15,7 @@ pub mod analyze_reference;
 mod confidence;
 pub mod container;
 pub mod estimator;
+pub mod exposure;
 pub mod frame;
 pub mod frame_check;
 pub mod image_file;

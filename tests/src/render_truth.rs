@@ -1,7 +1,9 @@
 //! Perception against render truth: one drink in one container before one
 //! camera, all three drawn under one perturbation seed (the camera's pose,
 //! light and lens, the container's shape and look), rendered empty, then
-//! filled step by step with and without foam and a stream, and read by
+//! filled step by step with and without foam and a stream, the arm over
+//! the container (its shadow on the table, its image in the glass), and
+//! read by
 //! perception's [`Estimator`] as the cell reads a frame. The errors are
 //! % of the container's height against where the renderer put the
 //! surface ([`Renderer::truth`]); frames past the goals can be saved as
@@ -11,10 +13,12 @@
 use std::path::{Path, PathBuf};
 
 use perception::{Estimator, Rgb8};
+use sim::can::CanGeometry;
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::perturb::Perturbation;
-use sim::render::{container_look, CameraConfig, Renderer, Scene, Stream};
+use sim::render::{container_look, ArmPose, CameraConfig, Renderer, Scene, Stream};
+use sim::world::PourPose;
 
 /// The goal on a liquid level read, % of the height (issue 8).
 pub const LIQUID_GOAL_PCT: f64 = 1.0;
@@ -34,6 +38,36 @@ const FRAMES_BETWEEN: u64 = 45;
 /// Fill heights, % of the height (a can fills the bowl to about 55 %).
 const LEVELS_PCT: [f64; 9] = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0];
 
+/// The can's tilt while the container holds `level_pct`, rad: a pour
+/// starts near 55 deg and tips on to about 105 deg as the can empties
+/// (the pours' tilt histories), so the arm is in view in every fill frame.
+fn pour_tilt_rad(level_pct: f64) -> f64 {
+    (55.0 + 0.5 * level_pct).to_radians()
+}
+
+/// The arm at `tilt_rad` in the nominal grasp, and the can's lip in the
+/// world (x, z), m, where its stream starts.
+fn arm_at(tilt_rad: f64) -> (ArmPose, [f64; 2]) {
+    let can = CanGeometry::soda_can();
+    let pose = PourPose::default();
+    let (lip_x, lip_z) = can.lip_can_m();
+    let (s, c) = tilt_rad.sin_cos();
+    let dx = lip_x - pose.pivot_can_m[0];
+    let dz = lip_z - pose.pivot_can_m[1];
+    let lip = [
+        pose.pivot_world_m[0] + dx * c + dz * s,
+        pose.pivot_world_m[1] - dx * s + dz * c,
+    ];
+    let arm = ArmPose {
+        tilt_rad,
+        pivot_world_m: pose.pivot_world_m,
+        pivot_can_m: pose.pivot_can_m,
+        can_radius_m: can.radius_m,
+        can_height_m: can.height_m,
+    };
+    (arm, lip)
+}
+
 /// One case: which drink, container and camera, under which seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Case {
@@ -44,7 +78,7 @@ pub struct Case {
     pub seed: u64,
     /// The world before issue 8: the camera's pose, light and noise drawn
     /// under the seed (the same draws), but the ideal lens, the nominal
-    /// perception latency and the nominal container.
+    /// perception latency and the nominal container; and no arm in view.
     pub old_world: bool,
 }
 
@@ -158,15 +192,24 @@ pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, 
             break;
         }
         let foam_m = (liquid_m + foams[k % foams.len()] * 1e-3).min(height_m);
-        // A stream from the can's lip on every other level, as in a pour.
+        // The can over the container, tipped as far as a pour has it at
+        // this level, and its stream on every other level.
+        let (arm, lip_m) = arm_at(pour_tilt_rad(level_pct));
         let stream = (k % 2 == 1).then_some(Stream {
-            x_m: -0.01,
+            x_m: if case.old_world { -0.01 } else { lip_m[0] },
             y_m: 0.0,
-            top_z_m: height_m + 0.06,
+            top_z_m: if case.old_world {
+                height_m + 0.06
+            } else {
+                lip_m[1].max(foam_m)
+            },
             bottom_z_m: foam_m,
             width_m: 0.004,
         });
-        let scene = Scene::of_drink(&drink, liquid_m, foam_m, stream);
+        let mut scene = Scene::of_drink(&drink, liquid_m, foam_m, stream);
+        if !case.old_world {
+            scene.arm = Some(arm);
+        }
         renderer.render(&scene, &mut frame);
         let Some(truth) = renderer.truth(&scene) else {
             return Err("the renderer has no truth for a present container".into());

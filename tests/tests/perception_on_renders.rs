@@ -60,8 +60,8 @@ fn arm_at(tilt_deg: f64) -> Option<ArmPose> {
 
 /// Cameras the sweeps show the arm to. Camera 2 (40 cm in front, 22 cm
 /// up) sees the can's end come down to the rim's back at the largest
-/// tilts, and perception then reads the window's top on some of its seeds:
-/// `perception_arm_in_view_camera_2_fails_yet` shows it.
+/// tilts and the arm's shadow fall behind the glass:
+/// `perception_arm_in_view_camera_2_works` sweeps it on its own.
 const ARM_SEEN_BY: [&str; 2] = ["1", "3"];
 
 /// A frame of the pour at level `k` of the sweep: the drink, the stream on
@@ -501,9 +501,11 @@ fn frame_check_passes_working_camera_works() {
     assert!(black < FAULT_SHARE_MIN / 2.0 && saturated < FAULT_SHARE_MIN / 2.0);
 }
 
+/// The arm in camera 2's view, its shadow on the table behind the glass
+/// (taken out row by row, `level.rs` `row_shadow`): coke within 2 % of the
+/// height on every seed.
 #[test]
-#[ignore = "not met yet (issue 8): perception reads the window's top when the can's end comes down to the rim's back in camera 2"]
-fn perception_arm_in_view_camera_2_fails_yet() {
+fn perception_arm_in_view_camera_2_works() {
     let drink = Drink::load("coke").unwrap();
     for seed in CAMERA_SEEDS {
         let camera = CameraConfig::load("2").unwrap().perturbed(seed);
