@@ -492,8 +492,8 @@ pub fn find_container_near(
     let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
     let Some((bottom_back, bottom_front)) =
         ellipse_crossings(frame, centre, base_from, base_to, false)
+            .or_else(|| base_behind_rim(frame, centre, rim_front, rim_b, base_to))
             .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
-            .or_else(|| base_behind_rim(frame, centre, rim_front, base_to))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
     };
@@ -797,7 +797,13 @@ fn base_about_walls_end(
 /// line from below the rim's front to `to`; its back is taken at the rim's
 /// front (the highlight is about 3 px wide, so it is off by less than 2 px,
 /// and the base's row by half that). `None` when no such line is seen.
-fn base_behind_rim(frame: &Rgb8, centre_x: f32, rim_front_px: f32, to: f32) -> Option<(f32, f32)> {
+fn base_behind_rim(
+    frame: &Rgb8,
+    centre_x: f32,
+    rim_front_px: f32,
+    rim_half_minor_px: f32,
+    to: f32,
+) -> Option<(f32, f32)> {
     /// The front crossing lies at least this far under the rim's front, px:
     /// a base that is seen at all is a ring, not a line.
     const MIN_BELOW_RIM_PX: f32 = 8.0;
@@ -810,7 +816,14 @@ fn base_behind_rim(frame: &Rgb8, centre_x: f32, rim_front_px: f32, to: f32) -> O
         // Two lines after all, one just at the rim: not a hidden back.
         return None;
     }
+    /// A bowl's base is narrower than its rim, so its ring is at most about
+    /// as tall in the image: a line much further down is the table's (the
+    /// cup's base then had a back too faint to see).
+    const MAX_TO_RIM: f32 = 1.5;
     let front = strongest_dark_line(frame, centre_x, rim_front_px + MIN_BELOW_RIM_PX, to)?;
+    if front - rim_front_px > 2.0 * MAX_TO_RIM * rim_half_minor_px {
+        return None;
+    }
     Some((rim_front_px, front))
 }
 
