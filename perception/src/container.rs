@@ -492,7 +492,7 @@ pub fn find_container_near(
     let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
     let Some((bottom_back, bottom_front)) =
         ellipse_crossings(frame, centre, base_from, base_to, false)
-            .or_else(|| base_behind_rim(frame, centre, rim_front, rim_b, base_to))
+            .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
             .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
@@ -801,7 +801,7 @@ fn base_behind_rim(
     frame: &Rgb8,
     centre_x: f32,
     rim_front_px: f32,
-    rim_half_minor_px: f32,
+    walls_end_px: f32,
     to: f32,
 ) -> Option<(f32, f32)> {
     /// The front crossing lies at least this far under the rim's front, px:
@@ -816,12 +816,13 @@ fn base_behind_rim(
         // Two lines after all, one just at the rim: not a hidden back.
         return None;
     }
-    /// A bowl's base is narrower than its rim, so its ring is at most about
-    /// as tall in the image: a line much further down is the table's (the
-    /// cup's base then had a back too faint to see).
-    const MAX_TO_RIM: f32 = 1.5;
+    /// Walls seen this far below the line, px, reach past it.
+    const WALLS_PAST_PX: f32 = 2.0;
     let front = strongest_dark_line(frame, centre_x, rim_front_px + MIN_BELOW_RIM_PX, to)?;
-    if front - rim_front_px > 2.0 * MAX_TO_RIM * rim_half_minor_px {
+    // The walls end at the base ellipse's widest row, above its front: a
+    // line above the walls' end is no front (a cup's base whose back was
+    // too faint to see, seen through the glass against a dark table).
+    if walls_end_px > front + WALLS_PAST_PX {
         return None;
     }
     Some((rim_front_px, front))

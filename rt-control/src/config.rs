@@ -445,6 +445,18 @@ impl ControllerConfig {
             1.0,
         )?;
         check_ms("estimator.gain_memory_ms", e.gain_memory_ms, 100, 60_000)?;
+        check(
+            "estimator.rise_rate_max_per_s",
+            e.rise_rate_max_per_s,
+            0.05,
+            5.0,
+        )?;
+        less(
+            "rate_max_per_s",
+            self.rate_max_per_s,
+            "estimator.rise_rate_max_per_s",
+            e.rise_rate_max_per_s,
+        )?;
         check("can.radius_mm", self.can.radius_mm, 10.0, 100.0)?;
         check("can.height_mm", self.can.height_mm, 20.0, 400.0)?;
         check("can.fill_ml", self.can.fill_ml, 0.0, self.can.capacity_ml())

@@ -32,7 +32,11 @@
 //! it too unless [`OUTLIERS_BEFORE_RESTART`] agree (the level really is
 //! there: the filter starts again from it). A jump inside that gate but
 //! beyond 5 sigma (a head that collapsed in a frame) re-anchors the level
-//! on the frame with an uncertain rate. A perception restart
+//! on the frame with an uncertain rate. Before the model's can has let
+//! anything go, a level far above the prediction is never believed, however
+//! many frames agree (`FrameVerdict::BeforeFlow`: the arm coming over the
+//! glass, its shadow); such a frame still shows perception alive to the
+//! deadline watchdog, as nothing is at stake before the can pours. A perception restart
 //! ([`LevelEstimator::clear`]) starts the levels again; the can model keeps
 //! its content (the can does not refill). Anything not finite is refused,
 //! and a state that stops being finite starts again.
@@ -58,6 +62,10 @@ const NS_PER_S: f64 = 1e9;
 /// (ml/s)^2 summed over frames (about 10 frames at 10 ml/s): before, the
 /// input is off and the filter is a plain constant-rate one.
 const GAIN_MIN_EVIDENCE: f64 = 1000.0;
+
+/// Less than this has left the model's can, ml: nothing has poured yet, so
+/// the level cannot have risen (a full soda can first pours near 29 deg).
+const NOTHING_POURED_ML: f64 = 0.5;
 /// Largest believable gain, level fraction per ml (0.02: a 50 ml glass).
 const GAIN_MAX_PER_ML: f64 = 0.02;
 /// Landing flow above this (ml/s) is a pour under way: the level's rate
@@ -123,6 +131,13 @@ pub struct EstimatorConfig {
     /// (2000: a bowl's gain falls as it widens, and the can model's error
     /// drifts over a pour; a judgement, not measured).
     pub gain_memory_ms: u64,
+    /// The fastest the liquid level is believed to rise, fraction of the
+    /// height per s (0.4: over three times the fastest the pour law asks,
+    /// `rate_max_per_s` 0.12, and above the fastest rises of pour-sim's
+    /// cup, about 0.25; a judgement). The stop's lookahead takes no faster
+    /// rate: levels restarted on a wobbling false read (the arm over the
+    /// glass) show wild rates that would end the pour far short.
+    pub rise_rate_max_per_s: f64,
 }
 
 impl Default for EstimatorConfig {
@@ -137,6 +152,7 @@ impl Default for EstimatorConfig {
             liquid_rate_noise_still: 0.0027,
             foam_rate_noise_still: 0.0036,
             gain_memory_ms: 2000,
+            rise_rate_max_per_s: 0.4,
         }
     }
 }
@@ -424,12 +440,21 @@ pub enum FrameVerdict {
     NotFinite,
     /// Too far from the prediction: a misread.
     Outlier,
+    /// A rise before the can has poured anything: not taken, but
+    /// perception is alive (nothing is at stake before the can pours).
+    BeforeFlow,
 }
 
 impl FrameVerdict {
     /// The frame now counts.
     pub fn taken(self) -> bool {
         matches!(self, FrameVerdict::Taken | FrameVerdict::Restarted)
+    }
+
+    /// Perception answered in time: taken, or refused only because the
+    /// can has not poured yet. Misreads while it pours are not.
+    pub fn alive(self) -> bool {
+        self.taken() || self == FrameVerdict::BeforeFlow
     }
 }
 
@@ -612,6 +637,14 @@ impl LevelEstimator {
             return FrameVerdict::Outlier;
         }
         if nu > gate {
+            // Before the model's can has let anything go, no liquid can have
+            // arrived: a level far above the prediction is something else in
+            // view (the arm coming over the glass, its shadow), however often
+            // it repeats. Once the can pours, agreeing outliers restart the
+            // levels as always.
+            if self.flow.poured_ml() < NOTHING_POURED_ML {
+                return FrameVerdict::BeforeFlow;
+            }
             if !self.high.refuse(liquid_level) {
                 return FrameVerdict::Outlier;
             }
@@ -862,6 +895,15 @@ mod tests {
             e.tick(t, 0.0);
             assert!(e.frame(t, 0.3, 0.3).taken());
         }
+        // The can lets a little go (about 1 ml in the model): from now on a
+        // level may rise.
+        for _ in 0..15 {
+            t += MS;
+            e.tick(t, 1.2);
+        }
+        t += MS;
+        e.tick(t, 0.0);
+        assert!(e.flow.poured_ml() > NOTHING_POURED_ML);
         let before = e.now().unwrap();
         // One misread high, one low: refused, nothing changes.
         for misread in [0.4, 0.1] {
@@ -894,6 +936,29 @@ mod tests {
             ]
         );
         assert_eq!(e.now().unwrap().liquid_level, 0.5);
+    }
+
+    /// Before the can has poured, high reads never restart the levels,
+    /// however many agree (the arm coming over the glass): refused as
+    /// `BeforeFlow`, which still shows perception alive.
+    #[test]
+    fn level_estimator_refuses_a_rise_before_the_can_pours_works() {
+        let mut e = estimator();
+        e.tick(T0_NS, 0.0);
+        let mut t = T0_NS;
+        for _ in 0..10 {
+            t += FRAME_PERIOD_NS;
+            e.tick(t, 0.0);
+            assert!(e.frame(t, 0.0, 0.0).taken());
+        }
+        for _ in 0..20 {
+            t += FRAME_PERIOD_NS;
+            e.tick(t, 0.3);
+            let verdict = e.frame(t, 0.16, 0.16);
+            assert_eq!(verdict, FrameVerdict::BeforeFlow);
+            assert!(verdict.alive() && !verdict.taken());
+        }
+        assert!(e.now().unwrap().liquid_level < 0.01);
     }
 
     #[test]

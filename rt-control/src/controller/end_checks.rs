@@ -95,7 +95,12 @@ impl Controller {
         // Levels on one or two frames (just after a restart) do not end a
         // pour.
         let reached = view.level.samples >= MIN_SAMPLES_TO_STOP
-            && view.settled + view.level.rate_per_s.max(0.0) * lookahead_s
+            && view.settled
+                + view
+                    .level
+                    .rate_per_s
+                    .clamp(0.0, c.estimator.rise_rate_max_per_s)
+                    * lookahead_s
                 >= self.pour.target_level;
         if !reached {
             return None;

@@ -32,6 +32,9 @@ pub(super) struct Frames {
     newest_kind: FrameKind,
     /// The newest estimate the level source took.
     last_valid: Option<LevelEstimate>,
+    /// Capture time of the newest estimate that shows perception alive:
+    /// taken, or refused only because the can had not poured yet.
+    last_alive_ns: Option<u64>,
     /// Capture time of the first frame of the current run without container.
     absent_since_ns: Option<u64>,
     /// Capture time of the first frame of the current run of opaque frames.
@@ -49,6 +52,7 @@ impl Frames {
             newest_capture_ns: None,
             newest_kind: FrameKind::None,
             last_valid: None,
+            last_alive_ns: None,
             absent_since_ns: None,
             opaque_since_ns: None,
         }
@@ -107,16 +111,16 @@ impl Frames {
             let fitted = self
                 .filter
                 .push(e.frame_seq, e.capture_time_ns, liquid, foam);
-            let estimated = self
-                .estimator
-                .frame(e.capture_time_ns, liquid, foam)
-                .taken();
-            let taken = match self.source {
-                LevelSource::Estimator => estimated,
-                LevelSource::Fit => fitted,
+            let verdict = self.estimator.frame(e.capture_time_ns, liquid, foam);
+            let (taken, alive) = match self.source {
+                LevelSource::Estimator => (verdict.taken(), verdict.alive()),
+                LevelSource::Fit => (fitted, fitted),
             };
             if taken {
                 self.last_valid = Some(*e);
+            }
+            if alive {
+                self.last_alive_ns = Some(e.capture_time_ns);
             }
         }
     }
@@ -165,10 +169,13 @@ impl Frames {
         self.last_valid
     }
 
-    /// Age of the newest valid estimate, ns; `None` if none ever arrived.
+    /// Age of the newest estimate that showed perception alive (taken, or
+    /// refused only because the can had not poured:
+    /// [`crate::level_estimator::FrameVerdict::alive`]),
+    /// ns; `None` if no valid one ever arrived.
     pub fn valid_age_ns(&self, now: u64) -> Option<u64> {
-        self.last_valid
-            .map(|e| now.saturating_sub(e.capture_time_ns))
+        self.last_valid?;
+        self.last_alive_ns.map(|t| now.saturating_sub(t))
     }
 
     /// The newest valid estimate is at most `fresh_ms` old.

@@ -667,3 +667,37 @@ fn calibration_step_past_the_largest_tilt_is_refused_works() {
     assert_eq!(decided, Some(30));
     assert_eq!(max_cmd, 0.0);
 }
+
+/// A false read that jumps in once the can pours (the arm over the glass)
+/// and wobbles there: the levels restart on it with a wild rate, but the
+/// stop's lookahead believes no faster rise than `estimator.rise_rate_max_per_s`,
+/// so reads a third of the way short of the target never end the pour as
+/// reached.
+#[test]
+fn wobbling_false_read_does_not_reach_the_target_works() {
+    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    let name = FixedName::new("sprite").unwrap();
+    let request = PourRequest::pour(1, 0.4, name, name);
+    tick(
+        &mut c,
+        30 * MS,
+        Some(foam_frame(30, 0.0, 0.0)),
+        Some(request),
+    );
+    // As the sim's false reads wobble (camera 3, seed 1000: 18.7-24.8 %).
+    let wobble = [0.20f32, 0.23, 0.19, 0.24, 0.21, 0.22];
+    for ms in 31..2_000u64 {
+        let e = ((ms - 30) % 17 == 0).then(|| {
+            let k = ((ms - 30) / 17) as usize;
+            let level = if ms < 800 {
+                0.0
+            } else {
+                wobble[k % wobble.len()]
+            };
+            foam_frame(ms, level, level)
+        });
+        let out = tick(&mut c, ms * MS, e, None);
+        let outcome = out.status.outcome();
+        assert_ne!(outcome, Some(Outcome::Done), "ended as reached at {ms} ms");
+    }
+}
