@@ -33,10 +33,11 @@
 //! there: the filter starts again from it). A jump inside that gate but
 //! beyond 5 sigma (a head that collapsed in a frame) re-anchors the level
 //! on the frame with an uncertain rate. Before the model's can has let
-//! anything go, a level far above the prediction is never believed, however
-//! many frames agree (`FrameVerdict::BeforeFlow`: the arm coming over the
-//! glass, its shadow); such a frame still shows perception alive to the
-//! deadline watchdog, as nothing is at stake before the can pours. A perception restart
+//! anything go, a level more than [`OUTLIER_LEVEL`] above the prediction is
+//! never believed, however many frames agree (`FrameVerdict::BeforeFlow`:
+//! the arm coming over the glass, its shadow); such a frame still shows
+//! perception alive to the deadline watchdog, as nothing is at stake before
+//! the can pours. A perception restart
 //! ([`LevelEstimator::clear`]) starts the levels again; the can model keeps
 //! its content (the can does not refill). Anything not finite is refused,
 //! and a state that stops being finite starts again.
@@ -636,15 +637,16 @@ impl LevelEstimator {
             // however often it repeats.
             return FrameVerdict::Outlier;
         }
+        // Before the model's can has let anything go, no liquid can have
+        // arrived: a level more than `OUTLIER_LEVEL` above the prediction is
+        // something else in view (the arm coming over the glass, its
+        // shadow), however often it repeats, and however wide the gate.
+        if nu > OUTLIER_LEVEL && self.flow.poured_ml() < NOTHING_POURED_ML {
+            return FrameVerdict::BeforeFlow;
+        }
         if nu > gate {
-            // Before the model's can has let anything go, no liquid can have
-            // arrived: a level far above the prediction is something else in
-            // view (the arm coming over the glass, its shadow), however often
-            // it repeats. Once the can pours, agreeing outliers restart the
-            // levels as always.
-            if self.flow.poured_ml() < NOTHING_POURED_ML {
-                return FrameVerdict::BeforeFlow;
-            }
+            // Agreeing outliers restart the levels: the level really is
+            // there.
             if !self.high.refuse(liquid_level) {
                 return FrameVerdict::Outlier;
             }
