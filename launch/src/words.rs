@@ -26,6 +26,10 @@ use serde::Serialize;
 /// poured reliably).
 pub const LITTLE_LEVEL_PCT: f64 = 30.0;
 
+/// A volume whose level is under this, % of the height, is nothing to pour
+/// (about 1 ml in the cup, within perception's noise of an empty glass).
+pub const LEAST_LEVEL_PCT: f64 = 0.5;
+
 /// What the words come to.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Interpretation {
@@ -241,6 +245,12 @@ fn resolve_inner(
             return Err(more_than_can(quoted.clone()));
         }
         let level = container.level_pct_at(volume_ml);
+        // A sliver of a ml ("a third of .5 ml") is no level to pour to.
+        if level < LEAST_LEVEL_PCT {
+            return Err(Refusal::Zero {
+                words: words.clone(),
+            });
+        }
         *note = Some(format!(
             "{volume_ml:.0} ml is {level:.1} % of the {}'s height (its volume curve, from empty)",
             container.name

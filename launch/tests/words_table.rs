@@ -108,6 +108,7 @@ const TABLE: &[(&str, Option<&str>, Expect)] = &[
     ("two and a half dl of coke", None, Volume("coke", "cup", 250.0)),
     ("a pint of beer", None, Refuse("more than the cup holds")),
     ("pour nothing", None, Refuse("not pouring")),
+    (".5 third ml of coke", None, Refuse("nothing to pour")),
     // Percentages.
     ("70% coke", None, Level("coke", "cup", 70.0)),
     ("coke to 40 per cent", None, Level("coke", "cup", 40.0)),
