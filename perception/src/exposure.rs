@@ -8,6 +8,7 @@
 //! one gain for the frame: `level.rs` takes it out row by row, where a
 //! row's change is a shadow's (darker, the same colour).
 
+use crate::level::median;
 use crate::{ContainerView, Rgb8};
 use std::ops::Range;
 
@@ -77,13 +78,4 @@ fn side_columns(view: &ContainerView, width: usize) -> [Range<usize>; 2] {
 fn grey_ratio(reference: &Rgb8, frame: &Rgb8, x: usize, y: usize) -> Option<f32> {
     let r = reference.grey(x, y);
     EXPOSURE_GREY.contains(&r).then(|| frame.grey(x, y) / r)
-}
-
-fn median(values: &mut [f32]) -> f32 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    let mid = values.len() / 2;
-    values.select_nth_unstable_by(mid, f32::total_cmp);
-    values[mid]
 }

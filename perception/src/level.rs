@@ -536,9 +536,7 @@ fn measure_row(
         let f = frame.rgb(x, y);
         let r = as_exposed(reference, gain, x, y);
         buffers.change.push(colour_change(f, r));
-        let fg = (f[0] + f[1] + f[2]) / 3.0;
-        let rg = (r[0] + r[1] + r[2]) / 3.0;
-        buffers.ratio.push(fg / rg.max(1.0));
+        buffers.ratio.push(grey_of(f) / grey_of(r).max(1.0));
         buffers.chroma_gain.push(chroma(f) - chroma(r));
     }
     let mut change = row_change(&mut buffers.change);
@@ -1092,7 +1090,7 @@ fn median_over(buffer: &mut Vec<f32>, from: impl Iterator<Item = f32>) -> f32 {
     median(buffer)
 }
 
-fn median(values: &mut [f32]) -> f32 {
+pub(crate) fn median(values: &mut [f32]) -> f32 {
     if values.is_empty() {
         return 0.0;
     }

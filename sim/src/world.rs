@@ -45,6 +45,21 @@ impl Default for PourPose {
     }
 }
 
+impl PourPose {
+    /// A point of the can frame (x toward the lip, y, z from the inner
+    /// bottom) in the world with the can at `tilt_rad`, m.
+    pub fn can_to_world_m(&self, tilt_rad: f64, p_can_m: [f64; 3]) -> [f64; 3] {
+        let (s, c) = tilt_rad.sin_cos();
+        let dx = p_can_m[0] - self.pivot_can_m[0];
+        let dz = p_can_m[2] - self.pivot_can_m[1];
+        [
+            self.pivot_world_m[0] + dx * c + dz * s,
+            p_can_m[1],
+            self.pivot_world_m[1] - dx * s + dz * c,
+        ]
+    }
+}
+
 /// Everything a world is built from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldConfig {
@@ -483,14 +498,7 @@ impl World {
     /// A point of the can frame (x toward the lip, y, z from the inner
     /// bottom) in the world at the current tilt, m.
     pub fn can_to_world_m(&self, p_can_m: [f64; 3]) -> [f64; 3] {
-        let (s, c) = self.tilt_rad.sin_cos();
-        let dx = p_can_m[0] - self.pose.pivot_can_m[0];
-        let dz = p_can_m[2] - self.pose.pivot_can_m[1];
-        [
-            self.pose.pivot_world_m[0] + dx * c + dz * s,
-            p_can_m[1],
-            self.pose.pivot_world_m[1] - dx * s + dz * c,
-        ]
+        self.pose.can_to_world_m(self.tilt_rad, p_can_m)
     }
 
     fn land(&mut self, parcel: Parcel) {

@@ -48,24 +48,9 @@ fn pour_tilt_rad(level_pct: f64) -> f64 {
 /// The arm at `tilt_rad` in the nominal grasp, and the can's lip in the
 /// world (x, z), m, where its stream starts.
 fn arm_at(tilt_rad: f64) -> (ArmPose, [f64; 2]) {
-    let can = CanGeometry::soda_can();
-    let pose = PourPose::default();
-    let (lip_x, lip_z) = can.lip_can_m();
-    let (s, c) = tilt_rad.sin_cos();
-    let dx = lip_x - pose.pivot_can_m[0];
-    let dz = lip_z - pose.pivot_can_m[1];
-    let lip = [
-        pose.pivot_world_m[0] + dx * c + dz * s,
-        pose.pivot_world_m[1] - dx * s + dz * c,
-    ];
-    let arm = ArmPose {
-        tilt_rad,
-        pivot_world_m: pose.pivot_world_m,
-        pivot_can_m: pose.pivot_can_m,
-        can_radius_m: can.radius_m,
-        can_height_m: can.height_m,
-    };
-    (arm, lip)
+    let (lip_x, lip_z) = CanGeometry::soda_can().lip_can_m();
+    let lip = PourPose::default().can_to_world_m(tilt_rad, [lip_x, 0.0, lip_z]);
+    (ArmPose::nominal(tilt_rad), [lip[0], lip[2]])
 }
 
 /// One case: which drink, container and camera, under which seed.

@@ -10,11 +10,9 @@
 //! changes, and a carbonated drink bubbles.
 
 use perception::{Estimator, Rgb8};
-use sim::can::CanGeometry;
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::render::{container_look, ArmPose, CameraConfig, ContainerLook, Renderer, Scene, Stream};
-use sim::world::PourPose;
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
 const CAMERA_SEEDS: [u64; 6] = [0, 1, 2, 3, 4, 5];
@@ -47,15 +45,7 @@ fn stream_on_odd(k: u64, top_m: f64) -> Option<Stream> {
 /// the sim's pose for the wrist and its soda can: in view over the
 /// container once the can has tipped past the carry.
 fn arm_at(tilt_deg: f64) -> Option<ArmPose> {
-    let pose = PourPose::default();
-    let can = CanGeometry::soda_can();
-    Some(ArmPose {
-        tilt_rad: tilt_deg.to_radians(),
-        pivot_world_m: pose.pivot_world_m,
-        pivot_can_m: pose.pivot_can_m,
-        can_radius_m: can.radius_m,
-        can_height_m: can.height_m,
-    })
+    Some(ArmPose::nominal(tilt_deg.to_radians()))
 }
 
 /// Cameras the sweeps show the arm to. Camera 2 (40 cm in front, 22 cm

@@ -3,9 +3,10 @@
 //! changes from frame to frame (the contents, the stream, the light:
 //! [`Scene`], from the [`World`] by [`scene_of`]).
 
+use crate::can::CanGeometry;
 use crate::container::Container;
 use crate::drink::Drink;
-use crate::world::World;
+use crate::world::{PourPose, World};
 
 /// Path length through liquid at which `Scene::translucency` is given, m.
 pub const LIQUID_REFERENCE_PATH_M: f64 = 0.07;
@@ -75,6 +76,22 @@ pub struct ArmPose {
     /// The can's radius and height, m.
     pub can_radius_m: f64,
     pub can_height_m: f64,
+}
+
+impl ArmPose {
+    /// The sim's nominal wrist pose ([`PourPose::default`]) holding its
+    /// soda can at `tilt_rad`: the arm of the test and truth frames.
+    pub fn nominal(tilt_rad: f64) -> ArmPose {
+        let pose = PourPose::default();
+        let can = CanGeometry::soda_can();
+        ArmPose {
+            tilt_rad,
+            pivot_world_m: pose.pivot_world_m,
+            pivot_can_m: pose.pivot_can_m,
+            can_radius_m: can.radius_m,
+            can_height_m: can.height_m,
+        }
+    }
 }
 
 /// The drink's bubbles, from its data file (`[bubbles]`).
