@@ -109,10 +109,11 @@ const FOAM_OWN_CHROMA: f32 = 0.1;
 /// A piece of a row whose brightness over the reference's lies within this
 /// may be in the arm's shadow. The lamp gives 0.3-0.7 of the light at the
 /// container (the camera files' `[lamp] share`), so a full shadow leaves
-/// 0.3-0.7; below 0.4 a dark drink is the likelier (coke reads 0.3-0.35
-/// against the table), and the top is a clear step past the exposure's
-/// drift.
-const SHADOW_RATIO: Range<f32> = 0.4..0.97;
+/// 0.3-0.7 (0.25 leaves room for a darker table); a dark drink as dark
+/// (coke reads 0.3-0.5 against the table) is told apart by its colour
+/// (it browns the table by +0.3 in chroma), and the top is a clear step
+/// past the exposure's drift.
+const SHADOW_RATIO: Range<f32> = 0.25..0.97;
 /// ... when its chroma changed by no more than this (a soda's tint or a
 /// dark drink's brown changes it more).
 const SHADOW_CHROMA_MAX: f32 = 0.06;
@@ -126,6 +127,23 @@ const REFLECTION_MAX_RATIO: f32 = 1.12;
 const SHADOW_PIECES: usize = 5;
 /// ... of at least this many pixels (a narrower band: no shadow taken out).
 const SHADOW_PIECE_MIN_PX: usize = 6;
+/// A piece with fewer columns clear of the stream than this is hidden by
+/// it: it takes its neighbours' light.
+const SHADOW_PIECE_SEEN_MIN_PX: usize = 3;
+
+// The stream across the band.
+
+/// A column of a row above the rim is crossed by the stream when it changed
+/// by more than this, summed RGB ...
+const STREAM_CHANGE_SUM: f32 = CLEAR_CHANGE_SUM;
+/// ... and more than this many times the row's median change.
+const STREAM_OVER_MEDIAN: f32 = 3.0;
+/// The stream's columns are widened by this on each side (it leans a
+/// little in the image off the optical axis).
+const STREAM_MARGIN_PX: usize = 2;
+/// A run of crossed columns wider than this is no stream (a can's mouth
+/// lets out one 4-8 px wide at the rim).
+const STREAM_MAX_WIDTH_PX: usize = 12;
 
 // The noise floor above the rim.
 
@@ -222,6 +240,9 @@ const DARK_PROBE_ROWS: usize = 3;
 /// ... below this: it darkens what is behind it (cola), where a clear or
 /// tinted one passes most of its light.
 const DARK_MAX_RATIO: f32 = 0.6;
+/// The light the contents are seen in is the light this many rows above
+/// their top (clear of the edge's own rows).
+const LIGHT_PROBE_ABOVE_ROWS: usize = 2;
 /// A dark drink's step (its front edge) rises over at most this many rows;
 /// its back edge ramps over more.
 const STEP_MAX_RAMP_ROWS: usize = 2;
@@ -280,6 +301,8 @@ struct BandBuffers {
     chroma_gain: Vec<f32>,
     /// Any other per-pixel (or per-row) values a median is taken of.
     values: Vec<f32>,
+    /// Per column of the band: the stream falls through it.
+    stream: Vec<bool>,
 }
 
 /// What one row of the centre band shows against the reference.
@@ -293,6 +316,9 @@ struct Row {
     foam: bool,
     /// Its grey level (median).
     grey: f32,
+    /// The light on it over the frame's (the arm's shadow's mean factor
+    /// where a shadow explained the row, else 1).
+    light: f32,
 }
 
 impl Row {
@@ -302,6 +328,7 @@ impl Row {
         ratio: 1.0,
         foam: false,
         grey: 0.0,
+        light: 1.0,
     };
 }
 
@@ -312,6 +339,7 @@ struct Rows {
     ratio: Vec<f32>,
     foam: Vec<bool>,
     grey: Vec<f32>,
+    light: Vec<f32>,
 }
 
 impl Rows {
@@ -320,6 +348,7 @@ impl Rows {
         self.ratio.clear();
         self.foam.clear();
         self.grey.clear();
+        self.light.clear();
     }
 
     fn push(&mut self, row: Row) {
@@ -327,11 +356,17 @@ impl Rows {
         self.ratio.push(row.ratio);
         self.foam.push(row.foam);
         self.grey.push(row.grey);
+        self.light.push(row.light);
     }
 
     /// The brightness ratio of row `y`, 1 (no change) outside the image.
     fn ratio_at(&self, y: usize) -> f32 {
         self.ratio.get(y).copied().unwrap_or(1.0)
+    }
+
+    /// The light on row `y` over the frame's, 1 outside the image.
+    fn light_at(&self, y: usize) -> f32 {
+        self.light.get(y).copied().unwrap_or(1.0)
     }
 }
 
@@ -464,6 +499,14 @@ pub fn measure_levels(
     let Some(window) = Window::of(view, frame) else {
         return Levels::default();
     };
+    mark_stream(
+        reference,
+        frame,
+        gain,
+        window.band.clone(),
+        noise_floor_rows(view),
+        &mut scratch.band,
+    );
     measure_rows(reference, frame, gain, &window, scratch);
     let threshold = changed_row_threshold(
         reference,
@@ -543,6 +586,7 @@ fn measure_row(
     // Medians: the stream in front of the foam must not outvote it.
     let mut ratio = median(&mut buffers.ratio);
     let chroma_gain = median(&mut buffers.chroma_gain);
+    let mut light = 1.0;
     if let Some(shadow) = row_shadow(reference, frame, gain, band.clone(), y, buffers) {
         let in_shadow = row_change(band_change(
             reference,
@@ -554,7 +598,8 @@ fn measure_row(
         ));
         if in_shadow < change {
             change = in_shadow;
-            ratio /= shadow.mean_relative(gain);
+            light = shadow.mean_relative(gain);
+            ratio /= light;
         }
     }
     let frame_chroma = median_over(
@@ -573,6 +618,7 @@ fn measure_row(
         ratio,
         foam,
         grey,
+        light,
     }
 }
 
@@ -706,7 +752,8 @@ fn row_shadow(
         return None;
     }
     let mut shadow = Shadow::none(gain);
-    let mut any = false;
+    let mut shaded = [false; SHADOW_PIECES];
+    let mut hidden = [false; SHADOW_PIECES];
     for k in 0..SHADOW_PIECES {
         let start = band.start + k * width;
         let end = if k + 1 == SHADOW_PIECES {
@@ -716,26 +763,100 @@ fn row_shadow(
         };
         buffers.ratio.clear();
         buffers.chroma_gain.clear();
-        for x in start..end {
+        // The stream's columns say nothing of the light behind it.
+        for x in
+            (start..end).filter(|&x| !buffers.stream.get(x - band.start).copied().unwrap_or(false))
+        {
             let f = frame.rgb(x, y);
             let r = as_exposed(reference, gain, x, y);
             buffers.ratio.push(grey_of(f) / grey_of(r).max(1.0));
             buffers.chroma_gain.push(chroma(f) - chroma(r));
         }
         shadow.centre_px[k] = (start + end) as f32 / 2.0;
+        if buffers.ratio.len() < SHADOW_PIECE_SEEN_MIN_PX {
+            hidden[k] = true;
+            continue;
+        }
         let factor = median(&mut buffers.ratio);
         let same_colour = median(&mut buffers.chroma_gain).abs() <= SHADOW_CHROMA_MAX;
         let lit = (SHADOW_RATIO.end..=SHADOW_LIT_RATIO).contains(&factor);
         if same_colour && !lit && (SHADOW_RATIO.start..=REFLECTION_MAX_RATIO).contains(&factor) {
             shadow.gain[k] = gain * factor;
-            any = true;
+            shaded[k] = true;
         }
     }
-    any.then_some(shadow)
+    // A piece the stream hides lies in the light of its neighbours.
+    for k in (0..SHADOW_PIECES).filter(|&k| hidden[k]) {
+        let left = k.checked_sub(1).filter(|&l| !hidden[l]);
+        let right = Some(k + 1).filter(|&r| r < SHADOW_PIECES && !hidden[r]);
+        shadow.gain[k] = match (left, right) {
+            (Some(l), Some(r)) => (shadow.gain[l] + shadow.gain[r]) / 2.0,
+            (Some(n), None) | (None, Some(n)) => shadow.gain[n],
+            (None, None) => gain,
+        };
+    }
+    shaded.contains(&true).then_some(shadow)
 }
 
 fn grey_of(rgb: [f32; 3]) -> f32 {
     (rgb[0] + rgb[1] + rgb[2]) / 3.0
+}
+
+/// The band's columns the stream falls through, into `buffers.stream`: in
+/// the rows above the rim, where only the stream crosses the band, the
+/// columns that changed far more than the row's median, in runs no wider
+/// than a stream, widened by `STREAM_MARGIN_PX`.
+fn mark_stream(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    gain: f32,
+    band: Range<usize>,
+    floor_rows: Range<usize>,
+    buffers: &mut BandBuffers,
+) {
+    let width = band.len();
+    buffers.stream.clear();
+    buffers.stream.resize(width, false);
+    buffers.values.clear();
+    buffers.values.resize(width, 0.0);
+    let rows = floor_rows.len();
+    for y in floor_rows {
+        band_change(
+            reference,
+            frame,
+            &Shadow::none(gain),
+            band.clone(),
+            y,
+            buffers,
+        );
+        buffers.ratio.clear();
+        buffers.ratio.extend_from_slice(&buffers.change);
+        let threshold = STREAM_CHANGE_SUM.max(STREAM_OVER_MEDIAN * median(&mut buffers.ratio));
+        for (count, &change) in buffers.values.iter_mut().zip(&buffers.change) {
+            if change > threshold {
+                *count += 1.0;
+            }
+        }
+    }
+    // Runs of crossed columns no wider than a stream; wider ones are the
+    // can, the gripper or a shadow's edge.
+    let crossed = |i: usize| rows > 0 && buffers.values[i] >= rows as f32 / 2.0;
+    let mut i = 0;
+    while i < width {
+        if !crossed(i) {
+            i += 1;
+            continue;
+        }
+        let run_start = i;
+        while i < width && crossed(i) {
+            i += 1;
+        }
+        if i - run_start <= STREAM_MAX_WIDTH_PX {
+            let lo = run_start.saturating_sub(STREAM_MARGIN_PX);
+            let hi = (i + STREAM_MARGIN_PX).min(width);
+            buffers.stream[lo..hi].fill(true);
+        }
+    }
 }
 
 /// The rows above the rim the noise floor is measured on.
@@ -961,8 +1082,11 @@ fn what_is_seen(view: &ContainerView, rows: &Rows, found: &Found, window: &Windo
         + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
     let thin_foam = (foam_rows as f32) < THICK_FOAM_MIN_HALF_MINORS * half_minor;
     // A dark drink's back edge ramps up over several rows (the path through
-    // the liquid grows from nothing); a step is its front edge.
-    let dark = rows.ratio_at(top + DARK_PROBE_ROWS) < DARK_MAX_RATIO;
+    // the liquid grows from nothing); a step is its front edge. Dark in
+    // the light just above it: a clear drink in the arm's shadow is as dark
+    // as the shadow, no darker.
+    let light = rows.light_at(top.saturating_sub(LIGHT_PROBE_ABOVE_ROWS));
+    let dark = rows.ratio_at(top + DARK_PROBE_ROWS) < DARK_MAX_RATIO * light;
     if foam_rows < FOAM_MIN_ROWS && dark && edge.ramp_rows <= STEP_MAX_RAMP_ROWS {
         Seen::DarkFrontEdge
     } else if foam_rows < FOAM_MIN_ROWS {
@@ -1142,6 +1266,15 @@ mod tests {
     /// The row's change without and with the shadow taken out, and
     /// whether one was found.
     fn changes(f: impl Fn(usize, [u8; 3]) -> [u8; 3]) -> (f32, f32, bool) {
+        changes_with_stream(f, 0..0)
+    }
+
+    /// As [`changes`], with the columns `stream` (image columns) marked as
+    /// the stream's.
+    fn changes_with_stream(
+        f: impl Fn(usize, [u8; 3]) -> [u8; 3],
+        stream: Range<usize>,
+    ) -> (f32, f32, bool) {
         // Three rows (an image is at least 3 x 3), the middle one measured.
         let (reference, frame) = rows(f);
         let (reference, frame) = (reference.repeat(3), frame.repeat(3));
@@ -1149,6 +1282,7 @@ mod tests {
         let frame = Rgb8::new(W, 3, &frame).unwrap();
         let mut buffers = BandBuffers::default();
         let band = 5..55;
+        buffers.stream = band.clone().map(|x| stream.contains(&x)).collect();
         let plain = row_change(band_change(
             &reference,
             &frame,
@@ -1183,6 +1317,57 @@ mod tests {
         assert!(found);
         assert!(plain > CHANGED_ROW_MIN_SUM, "{plain}");
         assert!(left < CHANGED_ROW_MIN_SUM, "{left}");
+    }
+
+    #[test]
+    fn deep_shadow_is_taken_out() {
+        // The lamp gives two thirds of the light: a third is left.
+        let (plain, left, found) = changes(|_, p| scaled(p, 0.33));
+        assert!(found);
+        assert!(plain > STRONG_CHANGE_SUM, "{plain}");
+        assert!(left < CHANGED_ROW_MIN_SUM, "{left}");
+    }
+
+    /// A pale stream across the middle piece of a half shadow: with its
+    /// columns marked, the piece takes its neighbours' light.
+    #[test]
+    fn stream_in_a_shadow_is_taken_out() {
+        let with_stream = |x: usize, p: [u8; 3]| {
+            if (27..34).contains(&x) {
+                [200, 200, 200]
+            } else {
+                scaled(p, 0.5)
+            }
+        };
+        let (_, unmarked, _) = changes_with_stream(with_stream, 0..0);
+        assert!(unmarked > CHANGED_ROW_MIN_SUM, "{unmarked}");
+        let (_, left, found) = changes_with_stream(with_stream, 25..36);
+        assert!(found);
+        assert!(left < CHANGED_ROW_MIN_SUM, "{left}");
+    }
+
+    /// The stream is marked where it crosses the rows above the rim; a
+    /// wide occluder (the can) is not.
+    #[test]
+    fn stream_columns_are_marked_and_a_can_is_not() {
+        let marked = |object: Range<usize>| {
+            let (reference, frame) = rows(|x, p| {
+                if object.contains(&x) {
+                    [230, 40, 30]
+                } else {
+                    p
+                }
+            });
+            let (reference, frame) = (reference.repeat(6), frame.repeat(6));
+            let reference = Rgb8::new(W, 6, &reference).unwrap();
+            let frame = Rgb8::new(W, 6, &frame).unwrap();
+            let mut buffers = BandBuffers::default();
+            let band = 5..55;
+            mark_stream(&reference, &frame, 1.0, band.clone(), 0..6, &mut buffers);
+            band.filter(|x| buffers.stream[x - 5]).collect::<Vec<_>>()
+        };
+        assert_eq!(marked(30..35), (28..37).collect::<Vec<_>>());
+        assert!(marked(20..45).is_empty());
     }
 
     #[test]
