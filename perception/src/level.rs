@@ -636,14 +636,7 @@ fn changed_row_threshold(
     for y in floor_rows {
         let band = window.band.clone();
         let mut floor = percentile(
-            band_change(
-                reference,
-                frame,
-                &Shadow::none(gain),
-                band.clone(),
-                y,
-                buffers,
-            ),
+            unshaded_change(reference, frame, gain, band.clone(), y, buffers),
             CHANGE_PERCENTILE,
         );
         // The arm's shadow on the table above the rim is no noise.
@@ -689,6 +682,18 @@ fn band_change<'a>(
         buffers.change.push(colour_change(f, r));
     }
     &mut buffers.change
+}
+
+/// [`band_change`] in the frame's one light, no shadow taken out.
+fn unshaded_change<'a>(
+    reference: &Rgb8,
+    frame: &Rgb8,
+    gain: f32,
+    band: Range<usize>,
+    y: usize,
+    buffers: &'a mut BandBuffers,
+) -> &'a mut [f32] {
+    band_change(reference, frame, &Shadow::none(gain), band, y, buffers)
 }
 
 /// The light on one row: the frame's gain, times the arm's shadow's (or
@@ -821,14 +826,7 @@ fn mark_stream(
     buffers.values.resize(width, 0.0);
     let rows = floor_rows.len();
     for y in floor_rows {
-        band_change(
-            reference,
-            frame,
-            &Shadow::none(gain),
-            band.clone(),
-            y,
-            buffers,
-        );
+        unshaded_change(reference, frame, gain, band.clone(), y, buffers);
         buffers.ratio.clear();
         buffers.ratio.extend_from_slice(&buffers.change);
         let threshold = STREAM_CHANGE_SUM.max(STREAM_OVER_MEDIAN * median(&mut buffers.ratio));
