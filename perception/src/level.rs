@@ -303,6 +303,8 @@ struct BandBuffers {
     values: Vec<f32>,
     /// Per column of the band: the stream falls through it.
     stream: Vec<bool>,
+    /// Per column of the band: rows above the rim the stream crossed it in.
+    stream_rows: Vec<u16>,
 }
 
 /// What one row of the centre band shows against the reference.
@@ -822,23 +824,22 @@ fn mark_stream(
     let width = band.len();
     buffers.stream.clear();
     buffers.stream.resize(width, false);
-    buffers.values.clear();
-    buffers.values.resize(width, 0.0);
+    buffers.stream_rows.clear();
+    buffers.stream_rows.resize(width, 0);
     let rows = floor_rows.len();
     for y in floor_rows {
         unshaded_change(reference, frame, gain, band.clone(), y, buffers);
-        buffers.ratio.clear();
-        buffers.ratio.extend_from_slice(&buffers.change);
-        let threshold = STREAM_CHANGE_SUM.max(STREAM_OVER_MEDIAN * median(&mut buffers.ratio));
-        for (count, &change) in buffers.values.iter_mut().zip(&buffers.change) {
+        let row_median = median_over(&mut buffers.ratio, buffers.change.iter().copied());
+        let threshold = STREAM_CHANGE_SUM.max(STREAM_OVER_MEDIAN * row_median);
+        for (count, &change) in buffers.stream_rows.iter_mut().zip(&buffers.change) {
             if change > threshold {
-                *count += 1.0;
+                *count += 1;
             }
         }
     }
     // Runs of crossed columns no wider than a stream; wider ones are the
     // can, the gripper or a shadow's edge.
-    let crossed = |i: usize| rows > 0 && buffers.values[i] >= rows as f32 / 2.0;
+    let crossed = |i: usize| rows > 0 && 2 * usize::from(buffers.stream_rows[i]) >= rows;
     let mut i = 0;
     while i < width {
         if !crossed(i) {
