@@ -20,6 +20,8 @@ pub struct Population {
     /// Draw the world's parameters with the run's seed (`--perturb SEED`).
     pub perturb: bool,
     pub cameras: Vec<String>,
+    /// rt-control's configuration for every run (`None`: its defaults).
+    pub controller_config: Option<std::path::PathBuf>,
 }
 
 /// What pour-sim offers a population: its cameras and, for each
@@ -204,14 +206,17 @@ pub fn run(
                 for &target in &p.targets_pct {
                     let mut summaries = Vec::new();
                     for &seed in &p.seeds {
-                        let request = request(
-                            drink,
-                            container,
-                            target,
-                            seed,
-                            camera,
-                            if p.perturb { seed } else { 0 },
-                        );
+                        let request = SimPour {
+                            controller_config: p.controller_config.clone(),
+                            ..request(
+                                drink,
+                                container,
+                                target,
+                                seed,
+                                camera,
+                                if p.perturb { seed } else { 0 },
+                            )
+                        };
                         let summary = sim_pour::run(&request).map_err(|f| f.error)?;
                         speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
                         each(&summary, camera);

@@ -210,6 +210,11 @@ struct PoursArgs {
     /// Print every run's JSON summary too.
     #[arg(long)]
     each: bool,
+    /// rt-control's configuration for every run (TOML, as `pour sim
+    /// --controller-config`), e.g. `second_look_shortfall = 0` for a
+    /// baseline without the second look.
+    #[arg(long)]
+    controller_config: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -679,6 +684,7 @@ fn bench_pours(args: PoursArgs) -> ExitCode {
         seeds,
         perturb: args.perturb,
         cameras: offer.cameras(&args.camera),
+        controller_config: args.controller_config,
     };
     let each = args.each;
     let result = launch::bench::run(&population, &offer, |s, camera| {

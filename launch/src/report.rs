@@ -111,6 +111,10 @@ pub struct Summary {
     /// calibration's equilibrium in place of the cylinder's, ml; `None`
     /// without a calibration.
     pub predicted_volume_ml_calibrated_flow: Option<f64>,
+    /// The controller topped up once on its second look upright: the level
+    /// it saw settled after the pour ended as reached was well under the
+    /// target (a false read had ended it).
+    pub topped_up: bool,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -171,10 +175,11 @@ impl Summary {
             self.sim_time_s,
             if self.upright { "upright" } else { "NOT upright" },
             self.max_tilt_deg,
-            if self.level_settled {
-                "yes: liquid in flight landed, no head left"
-            } else {
-                "no: the controller finished before the level settled"
+            match (self.level_settled, self.topped_up) {
+                (true, false) => "yes: liquid in flight landed, no head left",
+                (true, true) => "yes: liquid in flight landed, no head left (after one top-up: the first settled level was well under the target)",
+                (false, false) => "no: the controller finished before the level settled",
+                (false, true) => "no: the controller finished before the level settled (after one top-up: the first settled level was well under the target)",
             },
             self.cycle_compute_p50_us,
             self.cycle_compute_p99_us,

@@ -703,6 +703,7 @@ fn run_cell(
         predicted_volume_ml_calibrated: None,
         calibration_file: None,
         predicted_volume_ml_calibrated_flow: None,
+        topped_up: status.topped_up(),
     };
     let calibration = match &p.calibration {
         CalibrationChoice::File(path) => Some(path.clone()),
@@ -971,7 +972,10 @@ impl Watch {
             self.finished_status = None;
             self.final_reading = None;
         }
-        if self.decided_ns.is_none() && s.outcome() != Some(Outcome::Pending) {
+        if s.outcome() == Some(Outcome::Pending) {
+            // Undecided again: the controller tops up on its second look.
+            self.decided_ns = None;
+        } else if self.decided_ns.is_none() {
             self.decided_ns = Some(s.time_ns);
         }
         if self.finished_status.is_none() && s.stage() == Some(Stage::Finished) {

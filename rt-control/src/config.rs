@@ -144,6 +144,16 @@ pub struct ControllerConfig {
     /// a quarter of `head_seen`, as in the wait to observe; under a pixel
     /// row, ~0.3 % of a cup).
     pub settle_head_max: f64,
+    /// Upright and settled after a pour that ended on the target reached,
+    /// a level this far under the target is a second look that disagrees
+    /// with the first: the pour tops up once, fraction (0.03). Perception
+    /// sees the glass best upright, with no stream, can or arm shadow in
+    /// view; a false read while pouring (camera 2's arm shadow) ends a pour
+    /// as reached at a tenth of its target, and the settled read after it
+    /// is right to a percent (BENCHMARKS.md, "A second look upright"). A
+    /// pour that lands normally is within 1-1.5 % of its target upright, so
+    /// 3 % is twice that. 0: never top up.
+    pub second_look_shortfall: f64,
     /// Shaper velocity limit, rad/s (1.2: 46 % of joint 7's 2.61; 55 deg in
     /// about a second, gentle on the liquid in the can).
     pub velocity_limit_rad_s: f64,
@@ -212,6 +222,7 @@ impl Default for ControllerConfig {
             settle_min_ms: 3000,
             settle_max_ms: 60_000,
             settle_head_max: 0.0025,
+            second_look_shortfall: 0.03,
             velocity_limit_rad_s: 1.2,
             acceleration_limit_rad_s2: 6.0,
             jerk_limit_rad_s3: 300.0,
@@ -399,6 +410,12 @@ impl ControllerConfig {
             self.settle_max_ms as f64,
         )?;
         check("settle_head_max", self.settle_head_max, 0.0, 0.1)?;
+        check(
+            "second_look_shortfall",
+            self.second_look_shortfall,
+            0.0,
+            0.5,
+        )?;
         check(
             "velocity_limit_rad_s",
             self.velocity_limit_rad_s,

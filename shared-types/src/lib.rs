@@ -37,7 +37,7 @@ pub use validate::{InvalidSample, SequenceCheck, Validate};
 
 /// Layout version of every message in this crate. Bump it whenever a field
 /// changes so that a process built from older sources is refused, not misread.
-pub const LAYOUT_VERSION: u32 = 6;
+pub const LAYOUT_VERSION: u32 = 7;
 
 /// Exit statuses a cell process uses to say why it stopped by itself, so
 /// that whoever supervises it can tell a lost robot from a crash.

@@ -285,12 +285,20 @@ impl ControllerStatus {
     pub const FLAG_RT_PRIORITY: u32 = 1 << 2;
     /// The control process's memory is locked (no page faults in the cycle).
     pub const FLAG_MEMORY_LOCKED: u32 = 1 << 3;
+    /// The pour topped up once on its second look upright (the level seen
+    /// settled after it ended as reached was well under the target).
+    pub const FLAG_TOPPED_UP: u32 = 1 << 4;
     /// Every flag this layout version defines.
-    pub const FLAGS_KNOWN: u32 = 0b1111;
+    pub const FLAGS_KNOWN: u32 = 0b1_1111;
 
     /// The final level had settled when the pour finished.
     pub fn level_settled(&self) -> bool {
         self.flags & Self::FLAG_LEVEL_SETTLED != 0
+    }
+
+    /// The pour topped up on its second look upright.
+    pub fn topped_up(&self) -> bool {
+        self.flags & Self::FLAG_TOPPED_UP != 0
     }
 
     /// The stage; `None` for a value this layout does not define.

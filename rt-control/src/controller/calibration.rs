@@ -33,11 +33,12 @@ impl Controller {
         self.state = StageState::PrePour { since_ns: now };
     }
 
-    /// The tilt InitialPour goes to: the calibration step's, else the
-    /// configured initial tilt.
+    /// The tilt InitialPour goes to: the calibration step's, a top-up's,
+    /// else the configured initial tilt.
     pub(super) fn first_tilt_rad(&self) -> f64 {
         self.pour
             .hold_tilt_rad
+            .or(self.pour.top_up_tilt_rad)
             .unwrap_or(self.config.initial_tilt_rad)
     }
 

@@ -26,6 +26,14 @@ pub(super) struct Pour {
     pub at_max_since: Option<(u64, f64)>,
     /// This pour has waited for its head once (a top-up does not again).
     pub waited_for_head: bool,
+    /// This pour has topped up once on its second look upright (it does
+    /// not again).
+    pub looked_again: bool,
+    /// Pour time before the second look's top-up, ms (0 before it).
+    pub earlier_pour_ms: f32,
+    /// The tilt the top-up's InitialPour goes to, rad, fixed when it
+    /// starts (`None`: no top-up).
+    pub top_up_tilt_rad: Option<f64>,
     /// The first fault seen in this request (`None`: none).
     pub fault: Fault,
     /// Robot clock when it was seen, ns (0: none).
@@ -46,6 +54,9 @@ impl Pour {
             max_tilt_rad: 0.0,
             at_max_since: None,
             waited_for_head: false,
+            looked_again: false,
+            earlier_pour_ms: 0.0,
+            top_up_tilt_rad: None,
             fault: Fault::None,
             fault_time_ns: 0,
         }
@@ -76,17 +87,28 @@ impl Pour {
         self.waited_for_head = false;
     }
 
+    /// The second look upright disagreed with the first: undecided again,
+    /// the pour clock goes on from the time poured so far, and the head is
+    /// waited for again (the watches start afresh, as at the first tilt).
+    pub fn start_top_up(&mut self, now: u64, tilt_rad: f64) {
+        self.outcome = Outcome::Pending;
+        self.looked_again = true;
+        self.top_up_tilt_rad = Some(tilt_rad);
+        self.earlier_pour_ms = self.pour_time_ms;
+        self.start_tilting(now);
+    }
+
     /// The pour clock, while it runs.
     pub fn update_clock(&mut self, now: u64) {
         if let Some(start) = self.start_ns {
-            self.pour_time_ms = ms_between(start, now);
+            self.pour_time_ms = self.earlier_pour_ms + ms_between(start, now);
         }
     }
 
     /// Stops the pour clock at `now` (upright, or a fault).
     pub fn stop_clock(&mut self, now: u64) {
         if let Some(start) = self.start_ns.take() {
-            self.pour_time_ms = ms_between(start, now);
+            self.pour_time_ms = self.earlier_pour_ms + ms_between(start, now);
         }
     }
 }

@@ -13,8 +13,9 @@ use shared_types::{Outcome, NS_PER_MS};
 const HOLD_DONE_TOLERANCE: f64 = 0.004;
 
 impl Controller {
-    /// InitialPour: the fixed initial tilt, past the dead zone; the shaper
-    /// settling there starts Pouring (`after_motion`).
+    /// InitialPour: the fixed initial tilt, past the dead zone (a top-up's
+    /// own, `first_tilt_rad`); the shaper settling there starts Pouring
+    /// (`after_motion`).
     pub(super) fn initial_pour(&mut self, now: u64) -> f64 {
         let Some(view) = self.watch(now) else {
             return UPRIGHT_RAD;
@@ -28,7 +29,7 @@ impl Controller {
         if let Some(goal) = self.hold_when_foam_high(&view, now) {
             return goal;
         }
-        self.config.initial_tilt_rad
+        self.first_tilt_rad()
     }
 
     /// Pouring: the pour law.

@@ -21,6 +21,9 @@ impl Controller {
         if self.pour.target_cut {
             flags |= ControllerStatus::FLAG_TARGET_CUT;
         }
+        if self.pour.looked_again {
+            flags |= ControllerStatus::FLAG_TOPPED_UP;
+        }
         if matches!(
             self.state,
             StageState::Finished {

@@ -1,5 +1,6 @@
 //! The controller against scripted frames, tick by tick.
 
+use super::upright::TOP_UP_UNDER_FLOW_RAD;
 use super::*;
 use shared_types::{FixedName, Validate};
 
@@ -355,6 +356,126 @@ fn settling_ends_settled_with_flag_works() {
     let later = s.tick(None, None);
     assert_eq!(later.status.stage(), Some(Stage::Finished));
     assert!(later.status.level_settled());
+}
+
+/// A false read while pouring: 5 % until 1.1 s, then the target 0.5 for
+/// 0.1 s (the pour ends as reached), then nothing for 0.6 s (the arm in
+/// view), then 10 % (the truth, upright) until 7 s, when the top-up
+/// brings it to the target.
+fn false_early_done(capture_ms: u64) -> Option<(f32, f32)> {
+    let level = match capture_ms {
+        0..1_100 => 0.05,
+        1_100..1_200 => 0.5,
+        1_200..1_800 => return None,
+        1_800..7_000 => 0.1,
+        _ => 0.5,
+    };
+    Some((level, level))
+}
+
+#[test]
+fn second_look_under_the_target_tops_up_once_works() {
+    let config = ControllerConfig::default();
+    let mut s = Scripted::pour(config, 0.5, false_early_done);
+    let returning = s.run_until(Stage::Returning, 5_000);
+    assert_eq!(returning.status.outcome(), Some(Outcome::Done));
+    assert!(!returning.status.topped_up());
+    let settling = s.run_until(Stage::Settling, 5_000);
+    let first_pour_ms = settling.status.pour_time_ms;
+    // Settled at 10 %, 40 points under the target: the pour goes on.
+    let top_up = s.run_until(Stage::InitialPour, 10_000);
+    assert_eq!(top_up.status.outcome(), Some(Outcome::Pending));
+    assert!(top_up.status.topped_up());
+    assert!(s.ms >= 1_800 + config.settle_min_ms, "{}", s.ms);
+    // No further than the initial tilt: the model's can, a few ml down,
+    // flows again under it.
+    assert_eq!(s.c.target_level(), 0.5);
+    let pouring = s.run_until(Stage::Pouring, 12_000);
+    assert!(
+        (pouring.tilt_cmd_rad - config.initial_tilt_rad).abs() < 1e-6,
+        "{}",
+        pouring.tilt_cmd_rad
+    );
+    let finished = s.run_until(Stage::Finished, 30_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(finished.status.level_settled());
+    assert!(finished.status.topped_up());
+    assert_eq!(finished.status.liquid_level, 0.5);
+    // The pour time counts both pours, and no Settling.
+    assert!(finished.status.pour_time_ms > first_pour_ms + 1_000.0);
+    assert!(finished.status.pour_time_ms < first_pour_ms + 4_000.0);
+}
+
+#[test]
+fn second_look_after_a_long_first_pour_starts_where_the_can_flows_works() {
+    // The false read comes at 3 s, after the pour law has tilted the can
+    // well past the initial tilt: the top-up starts near where the model's
+    // can, that much emptier, flows again, and goes on to the pour law.
+    let levels = |ms: u64| match ms {
+        0..3_000 => Some((0.05, 0.05)),
+        3_000..3_100 => Some((0.5, 0.5)),
+        3_100..3_700 => None,
+        3_700..9_000 => Some((0.1, 0.1)),
+        _ => Some((0.5, 0.5)),
+    };
+    let config = ControllerConfig::default();
+    let mut s = Scripted::pour(config, 0.5, levels);
+    s.run_until(Stage::Returning, 5_000);
+    let max_tilt_rad = f64::from(s.tick(None, None).status.max_tilt_rad);
+    assert!(
+        max_tilt_rad > config.initial_tilt_rad + 0.1,
+        "{max_tilt_rad}"
+    );
+    s.run_until(Stage::InitialPour, 12_000);
+    let pouring = s.run_until(Stage::Pouring, 15_000);
+    let kept_ml = config.can.fill_ml - s.c.level_estimator().model_poured_ml();
+    let flows_at_rad = config.can.tilt_for_retained_ml(kept_ml);
+    assert!(pouring.tilt_cmd_rad > config.initial_tilt_rad + 0.05);
+    assert!(
+        (pouring.tilt_cmd_rad - (flows_at_rad - TOP_UP_UNDER_FLOW_RAD)).abs() < 0.01,
+        "{} against {flows_at_rad}",
+        pouring.tilt_cmd_rad
+    );
+    let finished = s.run_until(Stage::Finished, 40_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(finished.status.topped_up());
+}
+
+#[test]
+fn second_look_tops_up_only_once_works() {
+    // The top-up too ends on a false read: the pour finishes as it is.
+    let levels = |ms: u64| match ms {
+        7_000..7_100 => Some((0.5, 0.5)),
+        7_100..7_700 => None,
+        7_700.. => Some((0.1, 0.1)),
+        _ => false_early_done(ms),
+    };
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, levels);
+    s.run_until(Stage::InitialPour, 10_000);
+    let finished = s.run_until(Stage::Finished, 30_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(finished.status.topped_up());
+    assert!((finished.status.liquid_level - 0.1).abs() < 1e-6);
+}
+
+#[test]
+fn second_look_within_the_shortfall_finishes_works() {
+    // 2 points short upright (under 3): done, no top-up.
+    let levels = |ms: u64| Some(if ms < 300 { (0.45, 0.45) } else { (0.48, 0.48) });
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.47, levels);
+    let finished = s.run_until(Stage::Finished, 30_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(!finished.status.topped_up());
+    // Off: a false read's pour finishes as it is.
+    let config = ControllerConfig {
+        second_look_shortfall: 0.0,
+        ..ControllerConfig::default()
+    };
+    let mut s = Scripted::pour(config, 0.5, false_early_done);
+    let finished = s.run_until(Stage::Finished, 30_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(!finished.status.topped_up());
+    assert!((finished.status.liquid_level - 0.1).abs() < 1e-6);
 }
 
 #[test]

@@ -7,6 +7,11 @@ use super::stage::StageState;
 use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S, UPRIGHT_RAD};
 use shared_types::{Outcome, NS_PER_MS};
 
+/// A top-up's first tilt is this far under the tilt at which the model's
+/// can flows again, rad (2 degrees): the pour law, not the initial move,
+/// starts the flow.
+pub(super) const TOP_UP_UNDER_FLOW_RAD: f64 = 0.034_906_585_039_886_59;
+
 impl Controller {
     /// PrePour: upright until perception shows a transparent container with
     /// a valid level; `since_ns` is the request's tick.
@@ -56,6 +61,9 @@ impl Controller {
         let c = self.config;
         let upright_ns = now.saturating_sub(since_ns);
         if upright_ns >= c.settle_min_ms * NS_PER_MS && self.level_settled(now) {
+            if let Some(goal) = self.second_look(now) {
+                return goal;
+            }
             self.state = StageState::Finished {
                 level_settled: true,
             };
@@ -65,6 +73,38 @@ impl Controller {
             };
         }
         UPRIGHT_RAD
+    }
+
+    /// The second look, upright and settled, after a pour that ended as
+    /// reached: a level more than `second_look_shortfall` under the target
+    /// says the first look, while pouring, was wrong (a false read ended
+    /// it). The pour tops up once: InitialPour to a little under the tilt
+    /// at which the model's can, with what it still holds, flows again
+    /// (at least the initial tilt), then the pour law as before, with every
+    /// check of a pour. `Some` tilt goal when it starts.
+    fn second_look(&mut self, now: u64) -> Option<f64> {
+        let c = self.config;
+        let reached = matches!(self.pour.outcome, Outcome::Done | Outcome::ContainerFull);
+        if !reached
+            || self.pour.looked_again
+            || self.pour.hold_tilt_rad.is_some()
+            || c.second_look_shortfall <= 0.0
+        {
+            return None;
+        }
+        let level = self.frames.level(now)?;
+        let head = (level.foam_top_level - level.liquid_level).max(0.0);
+        let settled = level.liquid_level + c.foam_liquid_fraction * head;
+        if settled >= self.pour.target_level - c.second_look_shortfall {
+            return None;
+        }
+        let kept_ml = (self.can.fill_ml - self.frames.estimator().model_poured_ml()).max(0.0);
+        let flows_at_rad = self.can.tilt_for_retained_ml(kept_ml);
+        let tilt_rad =
+            (flows_at_rad - TOP_UP_UNDER_FLOW_RAD).clamp(c.initial_tilt_rad, c.max_tilt_rad);
+        self.pour.start_top_up(now, tilt_rad);
+        self.state = StageState::InitialPour;
+        Some(tilt_rad)
     }
 
     /// A fresh valid frame shows the head gone (foam top at most
