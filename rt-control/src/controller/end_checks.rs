@@ -3,6 +3,7 @@
 //! reached (or the wait for a head first), can empty. Each check that ends
 //! the pour returns the can upright through `end_pour`.
 
+use super::frames::FrameKind;
 use super::stage::StageState;
 use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S};
 use crate::level_estimator::LevelNow;
@@ -48,11 +49,11 @@ impl Controller {
         }
         let (Some(age_ns), Some(level)) = (self.frames.valid_age_ns(now), self.frames.level(now))
         else {
-            self.end_pour(Outcome::PerceptionTimeout);
+            self.time_out(now);
             return None;
         };
         if age_ns > c.estimate_deadline_ms * NS_PER_MS {
-            self.end_pour(Outcome::PerceptionTimeout);
+            self.time_out(now);
             return None;
         }
         let liquid = level.liquid_level;
@@ -72,6 +73,22 @@ impl Controller {
             head_seen,
             foam_gone,
         })
+    }
+
+    /// No valid estimate within the deadline: `PerceptionTimeout`. When
+    /// valid levels kept coming and the level source refused them (a level
+    /// that drops under a false high read, which while pouring is a misread
+    /// however often it repeats), perception is alive: the pour settles
+    /// upright and takes its second look (`upright::second_look`), where
+    /// a level seen without a stream or the arm in view decides.
+    fn time_out(&mut self, now: u64) {
+        let deadline_ns = self.config.estimate_deadline_ms * NS_PER_MS;
+        self.pour.levels_refused = self.frames.newest_kind() == FrameKind::Valid
+            && self
+                .frames
+                .newest_capture_ns()
+                .is_some_and(|t| now.saturating_sub(t) <= deadline_ns);
+        self.end_pour(Outcome::PerceptionTimeout);
     }
 
     /// The checks on the level, in InitialPour, Pouring and HoldForFoam (and

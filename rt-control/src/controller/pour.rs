@@ -34,6 +34,10 @@ pub(super) struct Pour {
     /// The tilt the top-up's InitialPour goes to, rad, fixed when it
     /// starts (`None`: no top-up).
     pub top_up_tilt_rad: Option<f64>,
+    /// It ended `PerceptionTimeout` while valid levels kept coming, refused
+    /// by the level source (perception alive): it settles and takes its
+    /// second look.
+    pub levels_refused: bool,
     /// The first fault seen in this request (`None`: none).
     pub fault: Fault,
     /// Robot clock when it was seen, ns (0: none).
@@ -57,6 +61,7 @@ impl Pour {
             looked_again: false,
             earlier_pour_ms: 0.0,
             top_up_tilt_rad: None,
+            levels_refused: false,
             fault: Fault::None,
             fault_time_ns: 0,
         }
@@ -93,6 +98,7 @@ impl Pour {
     pub fn start_top_up(&mut self, now: u64, tilt_rad: f64) {
         self.outcome = Outcome::Pending;
         self.looked_again = true;
+        self.levels_refused = false;
         self.top_up_tilt_rad = Some(tilt_rad);
         self.earlier_pour_ms = self.pour_time_ms;
         self.start_tilting(now);

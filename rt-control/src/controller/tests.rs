@@ -442,6 +442,51 @@ fn second_look_after_a_long_first_pour_starts_where_the_can_flows_works() {
 }
 
 #[test]
+fn second_look_after_levels_refused_tops_up_works() {
+    // A false 30 % read at 1.1 s (under the target, so no end) that the
+    // estimator restarts on; the true 8 % after it is a drop, refused
+    // while pouring: the deadline ends the pour, but valid levels kept
+    // coming, so it settles upright and tops up on what it sees there.
+    let levels = |ms: u64| {
+        let level = match ms {
+            0..1_100 => 0.05,
+            1_100..1_200 => 0.3,
+            1_200..7_000 => 0.08,
+            _ => 0.5,
+        };
+        Some((level, level))
+    };
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, levels);
+    let returning = s.run_until(Stage::Returning, 5_000);
+    assert_eq!(returning.status.outcome(), Some(Outcome::PerceptionTimeout));
+    s.run_until(Stage::Settling, 5_000);
+    let top_up = s.run_until(Stage::InitialPour, 10_000);
+    assert_eq!(top_up.status.outcome(), Some(Outcome::Pending));
+    assert!(top_up.status.topped_up());
+    let finished = s.run_until(Stage::Finished, 30_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::Done));
+    assert!(finished.status.level_settled());
+}
+
+#[test]
+fn levels_that_stop_time_out_without_a_second_look_works() {
+    // The same pour with the camera stopping at 1.2 s: no level came, so
+    // nothing is known of the glass and the pour ends as it was.
+    let levels = |ms: u64| match ms {
+        0..1_100 => Some((0.05, 0.05)),
+        1_100..1_200 => Some((0.3, 0.3)),
+        _ => None,
+    };
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, levels);
+    let returning = s.run_until(Stage::Returning, 5_000);
+    assert_eq!(returning.status.outcome(), Some(Outcome::PerceptionTimeout));
+    let finished = s.run_until(Stage::Finished, 10_000);
+    assert_eq!(finished.status.outcome(), Some(Outcome::PerceptionTimeout));
+    assert!(!finished.status.topped_up());
+    assert!(!finished.status.level_settled());
+}
+
+#[test]
 fn second_look_tops_up_only_once_works() {
     // The top-up too ends on a false read: the pour finishes as it is.
     let levels = |ms: u64| match ms {
