@@ -305,10 +305,12 @@ fn mean_sd(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// Runs `trials` pours for each of `rows`; `each` sees every summary.
+/// Runs `trials` pours for each of `rows`, rt-control on
+/// `controller_config` (`None`: its defaults); `each` sees every summary.
 pub fn run(
     rows: &[PaperRow],
     trials: usize,
+    controller_config: Option<&std::path::Path>,
     mut each: impl FnMut(&PaperRow, &Summary),
 ) -> Result<Vec<Row>> {
     let mut out = Vec::new();
@@ -316,14 +318,17 @@ pub fn run(
         let seeds: Vec<u64> = (0..trials as u64).map(|k| FIRST_SEED + k).collect();
         let mut runs = Vec::new();
         for &seed in &seeds {
-            let request = bench::request(
-                paper.drink,
-                paper.container,
-                paper.target_pct,
-                seed,
-                paper.camera,
-                seed,
-            );
+            let request = sim_pour::SimPour {
+                controller_config: controller_config.map(std::path::Path::to_path_buf),
+                ..bench::request(
+                    paper.drink,
+                    paper.container,
+                    paper.target_pct,
+                    seed,
+                    paper.camera,
+                    seed,
+                )
+            };
             let summary = sim_pour::run(&request).map_err(|f| f.error)?;
             each(paper, &summary);
             runs.push(summary);

@@ -128,6 +128,10 @@ struct ExperimentsArgs {
     /// One JSON object per row instead of the tables.
     #[arg(long)]
     json: bool,
+    /// rt-control's configuration for every trial (TOML, as `pour sim
+    /// --controller-config`).
+    #[arg(long)]
+    controller_config: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -448,7 +452,8 @@ fn experiments(args: ExperimentsArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let result = launch::experiments::run(&rows, args.trials, |paper, s| {
+    let config = args.controller_config.as_deref();
+    let result = launch::experiments::run(&rows, args.trials, config, |paper, s| {
         eprintln!(
             "{} {} camera {} {:.0} % seed {}: {} {:.2} % in {:.1} s",
             paper.drink,

@@ -144,9 +144,10 @@ pub struct ControllerConfig {
     /// a quarter of `head_seen`, as in the wait to observe; under a pixel
     /// row, ~0.3 % of a cup).
     pub settle_head_max: f64,
-    /// Upright and settled after a pour that ended on the target reached,
-    /// a level this far under the target is a second look that disagrees
-    /// with the first: the pour tops up once, fraction (0.03). Perception
+    /// Upright and settled after a pour that ended on the target reached
+    /// (or timed out on valid levels refused as drops), a level this far
+    /// under the target is a second look that disagrees with the first:
+    /// the pour tops up once, fraction (0.03). Perception
     /// sees the glass best upright, with no stream, can or arm shadow in
     /// view; a false read while pouring (camera 2's arm shadow) ends a pour
     /// as reached at a tenth of its target, and the settled read after it

@@ -34,16 +34,19 @@
 //!   `foam_settle_wait_ms`, for the head to come down; then the pour ends
 //!   as reached, or tops up once (`Pouring`) on what it then sees.
 //! - `Returning`: shaped move to upright. There, a pour that ended with
-//!   `Done`, `ContainerFull` or `CanEmpty` (liquid went into the glass)
-//!   goes to `Settling`, any other to `Finished`.
+//!   `Done`, `ContainerFull`, `CanEmpty` or `FoamTimeout` (liquid went
+//!   into the glass) goes to `Settling`, and so does a `PerceptionTimeout`
+//!   while valid levels kept coming and were refused (perception alive,
+//!   `end_checks::time_out`) unless the second look is off; any other to
+//!   `Finished`.
 //! - `Settling`: upright, waiting for the liquid in flight to land and the
 //!   head to settle. `Finished` with `FLAG_LEVEL_SETTLED` once
 //!   `settle_min_ms` has passed and a fresh frame shows no head (at most
 //!   `settle_head_max`) and a level steady; without the flag at
 //!   `settle_max_ms`, when no valid estimate came for
 //!   `estimate_deadline_ms`, or on an `Abort` (the outcome stays). The
-//!   second look: a pour that ended as reached (`Done`, `ContainerFull`)
-//!   whose settled level is more than `second_look_shortfall` under the
+//!   second look: a pour that ended as reached (`Done`, `ContainerFull`,
+//!   or `PerceptionTimeout` on levels refused) whose settled level is more than `second_look_shortfall` under the
 //!   target was ended by a false read while pouring; it tops up once,
 //!   `InitialPour` to a little under the tilt where the model's can flows
 //!   again, with its outcome `Pending` again and `FLAG_TOPPED_UP` set.
