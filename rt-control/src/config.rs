@@ -147,13 +147,13 @@ pub struct ControllerConfig {
     /// Upright and settled after a pour that ended on the target reached
     /// (or timed out on valid levels refused as drops), a level this far
     /// under the target is a second look that disagrees with the first:
-    /// the pour tops up once, fraction (0.03). Perception
-    /// sees the glass best upright, with no stream, can or arm shadow in
-    /// view; a false read while pouring (camera 2's arm shadow) ends a pour
-    /// as reached at a tenth of its target, and the settled read after it
-    /// is right to a percent (BENCHMARKS.md, "A second look upright"). A
-    /// pour that lands normally is within 1-1.5 % of its target upright, so
-    /// 3 % is twice that. 0: never top up.
+    /// the pour tops up once, fraction (0.03). Perception sees the glass
+    /// best upright, with no stream, can or arm shadow in view; a false
+    /// read while pouring (camera 2's arm shadow) ends a pour as reached at
+    /// a tenth of its target, and the settled read after it is right to a
+    /// percent (BENCHMARKS.md, "A second look upright"). A pour that lands
+    /// normally is within 1-1.5 % of its target upright, so 3 % is twice
+    /// that. 0: never top up (and a timeout ends as before).
     pub second_look_shortfall: f64,
     /// Shaper velocity limit, rad/s (1.2: 46 % of joint 7's 2.61; 55 deg in
     /// about a second, gentle on the liquid in the can).

@@ -46,10 +46,11 @@
 //!   `settle_max_ms`, when no valid estimate came for
 //!   `estimate_deadline_ms`, or on an `Abort` (the outcome stays). The
 //!   second look: a pour that ended as reached (`Done`, `ContainerFull`,
-//!   or `PerceptionTimeout` on levels refused) whose settled level is more than `second_look_shortfall` under the
-//!   target was ended by a false read while pouring; it tops up once,
-//!   `InitialPour` to a little under the tilt where the model's can flows
-//!   again, with its outcome `Pending` again and `FLAG_TOPPED_UP` set.
+//!   or `PerceptionTimeout` on levels refused) whose settled level is
+//!   more than `second_look_shortfall` under the target was ended by a
+//!   false read while pouring; it tops up once, `InitialPour` to a little
+//!   under the tilt where the model's can flows again, with its outcome
+//!   `Pending` again and `FLAG_TOPPED_UP` set.
 //! - `Finished`: over; `outcome` says how it ended. The next `Pour`
 //!   request starts a new pour.
 //! - `CalibrationHold`: a `CalibrationStep` request (`pour calibrate`)

@@ -78,10 +78,11 @@ impl Controller {
     /// The second look, upright and settled, after a pour that ended as
     /// reached (or on levels refused, `end_checks::time_out`): a level
     /// more than `second_look_shortfall` under the target says the first
-    /// look, while pouring, was wrong (a false read ended it). The pour tops up once: InitialPour to a little under the tilt
-    /// at which the model's can, with what it still holds, flows again
-    /// (at least the initial tilt), then the pour law as before, with every
-    /// check of a pour. `Some` tilt goal when it starts.
+    /// look, while pouring, was wrong (a false read ended it). The pour
+    /// tops up once: InitialPour to a little under the tilt at which the
+    /// model's can, with what it still holds, flows again (at least the
+    /// initial tilt), then the pour law as before, with every check of a
+    /// pour. `Some` tilt goal when it starts.
     fn second_look(&mut self, now: u64) -> Option<f64> {
         let c = self.config;
         let reached = matches!(self.pour.outcome, Outcome::Done | Outcome::ContainerFull)
