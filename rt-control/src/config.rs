@@ -443,6 +443,7 @@ impl ControllerConfig {
         check_ms("estimator.fall_time_ms", e.fall_time_ms, 0, 300)?;
         check("estimator.liquid_noise", e.liquid_noise, 1e-5, 0.1)?;
         check("estimator.foam_noise", e.foam_noise, 1e-5, 0.1)?;
+        check("estimator.noise_max", e.noise_max, 0.0, 0.1)?;
         check(
             "estimator.liquid_rate_noise",
             e.liquid_rate_noise,

@@ -22,6 +22,12 @@
 //!   belongs in time, never as if it were new. Between captures the filter
 //!   is linear; only the prediction to the present tick holds a falling
 //!   liquid read (the liquid does not leave a glass during a pour).
+//! - each frame's noise is learned from the reads: half a second's mean
+//!   square second difference over 6, between the configured noise and
+//!   `noise_max`, so a camera whose read flickers a pixel row is smoothed
+//!   rather than followed (a filter told camera 1's noise re-anchored on
+//!   each of camera 2's flickers and showed rates of -0.25 to +0.6 /s on a
+//!   steady 0.1 /s rise, which sent the pour law's tilt to 90 degrees).
 //! - its rate's process noise is larger while the model's flow lands than
 //!   while none does: a level at rest is then smooth enough for the
 //!   controller's "rise stopped" checks (under 0.2 %/s).
@@ -79,6 +85,14 @@ const FIRST_RATE_SD_PER_S: f64 = 0.3;
 /// A level further than this many standard deviations from its prediction
 /// (but inside the outlier gate) has jumped: the filter re-anchors on it.
 const JUMP_SIGMAS: f64 = 5.0;
+/// Perception's white noise is learned from the reads themselves: the
+/// second difference of three reads in a row has 6 times its variance (a
+/// steady rate and the slow part of the error cancel), averaged over about
+/// this many frames (30: half a second at 60 Hz).
+const NOISE_MEMORY_FRAMES: f64 = 30.0;
+/// A second difference counts as at most this much, fraction (0.03: one
+/// jump does not swamp the average).
+const NOISE_STEP_MAX: f64 = 0.03;
 /// An innovation further than this many standard deviations also counts as
 /// an outlier (beyond the fixed [`OUTLIER_LEVEL`]): after a long gap the
 /// prediction's own uncertainty widens the gate.
@@ -113,6 +127,13 @@ pub struct EstimatorConfig {
     pub liquid_noise: f64,
     /// The same for the foam top, fraction (0.0012: 0.0011-0.0012).
     pub foam_noise: f64,
+    /// The most perception's white noise is learned to be, sd fraction of
+    /// the height (0.01: a read that flickers a percent from frame to
+    /// frame still tells the level). The learned noise is half a second's
+    /// mean square second difference of the reads over 6, never under
+    /// `liquid_noise` (`foam_noise`): camera 2's read of water flickers a
+    /// pixel row, about 0.4 %, where camera 1's is 0.13 %. 0: not learned.
+    pub noise_max: f64,
     /// Process noise of the liquid's rate, a random walk, fraction/s per
     /// sqrt(s), while the model's flow lands (0.018: the true rate's change
     /// over a frame period that the model's change does not explain).
@@ -148,6 +169,7 @@ impl Default for EstimatorConfig {
             fall_time_ms: 110,
             liquid_noise: 0.0013,
             foam_noise: 0.0012,
+            noise_max: 0.01,
             liquid_rate_noise: 0.018,
             foam_rate_noise: 0.022,
             liquid_rate_noise_still: 0.0027,
@@ -277,8 +299,15 @@ struct Channel {
     p: Matrix2<f64>,
     /// Predicted at the present tick.
     x_now: Vector2<f64>,
-    /// Measurement variance, fraction^2.
+    /// Measurement variance, fraction^2: the learned one, between
+    /// `r_floor` (the configured noise) and `r_max`.
     r: f64,
+    r_floor: f64,
+    r_max: f64,
+    /// The mean square second difference of the reads, and the last two
+    /// reads it is taken over (oldest first).
+    step2_mean: f64,
+    last_reads: [Option<f64>; 2],
     /// Rate random-walk spectral density while the model's flow lands,
     /// and while none does, (fraction/s)^2/s.
     q_flowing: f64,
@@ -293,12 +322,16 @@ struct Channel {
 }
 
 impl Channel {
-    fn new(noise: f64, rate_noise: (f64, f64), rising_only: bool) -> Channel {
+    fn new(noise: f64, noise_max: f64, rate_noise: (f64, f64), rising_only: bool) -> Channel {
         Channel {
             x: Vector2::zeros(),
             p: Matrix2::zeros(),
             x_now: Vector2::zeros(),
             r: noise * noise,
+            r_floor: noise * noise,
+            r_max: (noise_max * noise_max).max(noise * noise),
+            step2_mean: 6.0 * noise * noise,
+            last_reads: [None; 2],
             q_flowing: rate_noise.0 * rate_noise.0,
             q_still: rate_noise.1 * rate_noise.1,
             gain_per_ml: 0.0,
@@ -308,8 +341,10 @@ impl Channel {
         }
     }
 
-    /// The first frame: the level as read, its rate unknown.
+    /// The first frame: the level as read, its rate unknown. What was
+    /// learned of perception's noise stays (it is the camera's).
     fn start(&mut self, level: f64) {
+        self.last_reads = [None, Some(level)];
         self.x = Vector2::new(level, 0.0);
         self.p = Matrix2::new(self.r, 0.0, 0.0, FIRST_RATE_SD_PER_S * FIRST_RATE_SD_PER_S);
         self.x_now = self.x;
@@ -370,6 +405,7 @@ impl Channel {
     /// with its rate as uncertain as at the first frame; a filter would
     /// creep there over a second.
     fn correct(&mut self, level: f64) {
+        self.learn_noise(level);
         let (nu, s) = self.innovation(level);
         if nu * nu > JUMP_SIGMAS * JUMP_SIGMAS * s {
             self.x[0] = level;
@@ -381,6 +417,20 @@ impl Channel {
         // Joseph form: stays symmetric and positive under rounding.
         let i_kh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
         self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * self.r;
+    }
+
+    /// Perception's white noise from the second difference of the reads
+    /// taken (`NOISE_MEMORY_FRAMES`): a camera whose read flickers a pixel
+    /// row from frame to frame is smoothed more, rather than re-anchored on
+    /// each flicker with a rate from two frames.
+    fn learn_noise(&mut self, level: f64) {
+        if let [Some(a), Some(b)] = self.last_reads {
+            let step2 = (level - 2.0 * b + a).clamp(-NOISE_STEP_MAX, NOISE_STEP_MAX);
+            let keep = 1.0 - 1.0 / NOISE_MEMORY_FRAMES;
+            self.step2_mean = keep * self.step2_mean + (1.0 - keep) * step2 * step2;
+            self.r = (self.step2_mean / 6.0).clamp(self.r_floor, self.r_max);
+        }
+        self.last_reads = [self.last_reads[1], Some(level)];
     }
 
     /// Least squares of the filtered rate on the landing flow, forgetting
@@ -490,8 +540,18 @@ impl LevelEstimator {
             newest: 0,
             len: 0,
             model_flow: [0.0; HISTORY_TICKS],
-            liquid: Channel::new(config.liquid_noise, config.liquid_rate_noises(), true),
-            foam: Channel::new(config.foam_noise, config.foam_rate_noises(), false),
+            liquid: Channel::new(
+                config.liquid_noise,
+                config.noise_max,
+                config.liquid_rate_noises(),
+                true,
+            ),
+            foam: Channel::new(
+                config.foam_noise,
+                config.noise_max,
+                config.foam_rate_noises(),
+                false,
+            ),
             capture: None,
             samples: 0,
             high: HighOutliers::new(),
@@ -506,10 +566,10 @@ impl LevelEstimator {
         self.high.clear();
         let c = self.config;
         let (gl, gf) = (self.liquid, self.foam);
-        self.liquid = Channel::new(c.liquid_noise, c.liquid_rate_noises(), true);
-        self.foam = Channel::new(c.foam_noise, c.foam_rate_noises(), false);
+        self.liquid = Channel::new(c.liquid_noise, c.noise_max, c.liquid_rate_noises(), true);
+        self.foam = Channel::new(c.foam_noise, c.noise_max, c.foam_rate_noises(), false);
         // The container and the can are the same: what was learned of the
-        // gain still holds.
+        // gain still holds. A restarted perception's noise is learned again.
         for (new, old) in [(&mut self.liquid, gl), (&mut self.foam, gf)] {
             new.gain_per_ml = old.gain_per_ml;
             new.sum_rate_flow = old.sum_rate_flow;
@@ -836,6 +896,20 @@ mod tests {
         seconds: f64,
         level: impl Fn(u64) -> f64,
         drop: impl Fn(u64) -> bool,
+        each: impl FnMut(u64, &LevelEstimator),
+    ) {
+        run_at_tilt(e, 0.0, from_ns, seconds, level, drop, each);
+    }
+
+    /// `run` with the can at `tilt_rad` (the model's can pours at a tilt
+    /// past its lip).
+    fn run_at_tilt(
+        e: &mut LevelEstimator,
+        tilt_rad: f64,
+        from_ns: u64,
+        seconds: f64,
+        level: impl Fn(u64) -> f64,
+        drop: impl Fn(u64) -> bool,
         mut each: impl FnMut(u64, &LevelEstimator),
     ) {
         let ticks = (seconds * 1000.0) as u64;
@@ -843,7 +917,7 @@ mod tests {
         let mut pending: Vec<u64> = Vec::new();
         for k in 0..ticks {
             let now = from_ns + k * MS;
-            e.tick(now, 0.0);
+            e.tick(now, tilt_rad);
             if now >= next_capture {
                 if !drop(now) {
                     pending.push(now);
@@ -885,6 +959,47 @@ mod tests {
         assert!(worst < 0.0005, "worst {worst}");
         assert!(worst < 0.08 * 0.026 / 4.0);
         assert!(e.now().unwrap().samples > 150);
+    }
+
+    /// The ramp with a read that flickers a pixel row (0.5 % up and down,
+    /// frame by frame), as camera 2's read of water does; the rate's worst
+    /// error over seconds 1-3, per second.
+    fn worst_rate_error_on_a_flicker(config: EstimatorConfig) -> f64 {
+        let mut e = LevelEstimator::new(config, CanModel::SODA_355_ML);
+        let flicker = |t_ns: u64| {
+            let frame = (t_ns - T0_NS) / FRAME_PERIOD_NS;
+            ramp(t_ns) + if frame.is_multiple_of(2) { 0.005 } else { -0.005 }
+        };
+        // Tilted to 60 degrees: the model's can pours, and the level's rate
+        // may change as fast as while a pour lands.
+        let mut worst = 0.0f64;
+        let tilt_rad = 60f64.to_radians();
+        run_at_tilt(
+            &mut e,
+            tilt_rad,
+            T0_NS,
+            3.0,
+            flicker,
+            |_| false,
+            |now, e| {
+                if now >= T0_NS + 1_000 * MS {
+                    let l = e.now().unwrap();
+                    worst = worst.max((l.rate_per_s - 0.08).abs());
+                }
+            },
+        );
+        worst
+    }
+
+    #[test]
+    fn level_estimator_learns_a_flickering_read_works() {
+        let learned = worst_rate_error_on_a_flicker(EstimatorConfig::default());
+        let fixed = worst_rate_error_on_a_flicker(EstimatorConfig {
+            noise_max: 0.0,
+            ..EstimatorConfig::default()
+        });
+        assert!(learned < 0.03, "learned {learned}");
+        assert!(fixed > 2.0 * learned, "fixed {fixed}, learned {learned}");
     }
 
     #[test]
