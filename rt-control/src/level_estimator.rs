@@ -968,7 +968,8 @@ mod tests {
         let mut e = LevelEstimator::new(config, CanModel::SODA_355_ML);
         let flicker = |t_ns: u64| {
             let frame = (t_ns - T0_NS) / FRAME_PERIOD_NS;
-            ramp(t_ns) + if frame.is_multiple_of(2) { 0.005 } else { -0.005 }
+            let up = if frame.is_multiple_of(2) { 1.0 } else { -1.0 };
+            ramp(t_ns) + 0.005 * up
         };
         // Tilted to 60 degrees: the model's can pours, and the level's rate
         // may change as fast as while a pour lands.
