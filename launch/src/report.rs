@@ -136,6 +136,19 @@ pub struct FailedRun {
 impl Summary {
     /// The report for a person, a line per figure.
     pub fn text(&self) -> String {
+        let settled = format!(
+            "{}{}",
+            if self.level_settled {
+                "yes: liquid in flight landed, no head left"
+            } else {
+                "no: the controller finished before the level settled"
+            },
+            if self.topped_up {
+                " (after one top-up: the first settled level was well under the target)"
+            } else {
+                ""
+            }
+        );
         let vision = self
             .final_level_pct_vision
             .map_or("none".to_string(), |v| format!("{v:.1} %"));
@@ -175,12 +188,7 @@ impl Summary {
             self.sim_time_s,
             if self.upright { "upright" } else { "NOT upright" },
             self.max_tilt_deg,
-            match (self.level_settled, self.topped_up) {
-                (true, false) => "yes: liquid in flight landed, no head left",
-                (true, true) => "yes: liquid in flight landed, no head left (after one top-up: the first settled level was well under the target)",
-                (false, false) => "no: the controller finished before the level settled",
-                (false, true) => "no: the controller finished before the level settled (after one top-up: the first settled level was well under the target)",
-            },
+            settled,
             self.cycle_compute_p50_us,
             self.cycle_compute_p99_us,
             self.cycle_compute_max_us,

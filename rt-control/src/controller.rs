@@ -530,9 +530,7 @@ impl Controller {
             }
             StageState::Returning if self.upright() => {
                 self.pour.stop_clock(now);
-                let second_look =
-                    self.pour.levels_refused && self.config.second_look_shortfall > 0.0;
-                self.state = if liquid_went_in(self.pour.outcome) || second_look {
+                self.state = if liquid_went_in(self.pour.outcome) || self.pour.levels_refused {
                     StageState::Settling { since_ns: now }
                 } else {
                     StageState::Finished {

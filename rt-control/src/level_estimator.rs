@@ -299,9 +299,8 @@ struct Channel {
     p: Matrix2<f64>,
     /// Predicted at the present tick.
     x_now: Vector2<f64>,
-    /// Measurement variance, fraction^2: the learned one, between
-    /// `r_floor` (the configured noise) and `r_max`.
-    r: f64,
+    /// Bounds of the measurement variance, fraction^2: the configured
+    /// noise, and `noise_max` (see [`Channel::r`]).
     r_floor: f64,
     r_max: f64,
     /// The mean square second difference of the reads, and the last two
@@ -322,12 +321,21 @@ struct Channel {
 }
 
 impl Channel {
+    /// The liquid's channel: only a rising level is extrapolated.
+    fn liquid(c: &EstimatorConfig) -> Channel {
+        Channel::new(c.liquid_noise, c.noise_max, c.liquid_rate_noises(), true)
+    }
+
+    /// The foam top's channel.
+    fn foam(c: &EstimatorConfig) -> Channel {
+        Channel::new(c.foam_noise, c.noise_max, c.foam_rate_noises(), false)
+    }
+
     fn new(noise: f64, noise_max: f64, rate_noise: (f64, f64), rising_only: bool) -> Channel {
         Channel {
             x: Vector2::zeros(),
             p: Matrix2::zeros(),
             x_now: Vector2::zeros(),
-            r: noise * noise,
             r_floor: noise * noise,
             r_max: (noise_max * noise_max).max(noise * noise),
             step2_mean: 6.0 * noise * noise,
@@ -346,7 +354,12 @@ impl Channel {
     fn start(&mut self, level: f64) {
         self.last_reads = [None, Some(level)];
         self.x = Vector2::new(level, 0.0);
-        self.p = Matrix2::new(self.r, 0.0, 0.0, FIRST_RATE_SD_PER_S * FIRST_RATE_SD_PER_S);
+        self.p = Matrix2::new(
+            self.r(),
+            0.0,
+            0.0,
+            FIRST_RATE_SD_PER_S * FIRST_RATE_SD_PER_S,
+        );
         self.x_now = self.x;
     }
 
@@ -396,7 +409,7 @@ impl Channel {
 
     /// Innovation and its variance for `level` against the prior.
     fn innovation(&self, level: f64) -> (f64, f64) {
-        (level - self.x[0], self.p[(0, 0)] + self.r)
+        (level - self.x[0], self.p[(0, 0)] + self.r())
     }
 
     /// The Kalman update with `level` (the prior already at its capture).
@@ -409,14 +422,19 @@ impl Channel {
         let (nu, s) = self.innovation(level);
         if nu * nu > JUMP_SIGMAS * JUMP_SIGMAS * s {
             self.x[0] = level;
-            self.p = Matrix2::new(self.r, 0.0, 0.0, FIRST_RATE_SD_PER_S * FIRST_RATE_SD_PER_S);
+            self.p = Matrix2::new(
+                self.r(),
+                0.0,
+                0.0,
+                FIRST_RATE_SD_PER_S * FIRST_RATE_SD_PER_S,
+            );
             return;
         }
         let k = Vector2::new(self.p[(0, 0)], self.p[(1, 0)]) / s;
         self.x += k * nu;
         // Joseph form: stays symmetric and positive under rounding.
         let i_kh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
-        self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * self.r;
+        self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * self.r();
     }
 
     /// Perception's white noise from the second difference of the reads
@@ -428,9 +446,14 @@ impl Channel {
             let step2 = (level - 2.0 * b + a).clamp(-NOISE_STEP_MAX, NOISE_STEP_MAX);
             let keep = 1.0 - 1.0 / NOISE_MEMORY_FRAMES;
             self.step2_mean = keep * self.step2_mean + (1.0 - keep) * step2 * step2;
-            self.r = (self.step2_mean / 6.0).clamp(self.r_floor, self.r_max);
         }
         self.last_reads = [self.last_reads[1], Some(level)];
+    }
+
+    /// Measurement variance, fraction^2: the learned noise, within its
+    /// bounds.
+    fn r(&self) -> f64 {
+        (self.step2_mean / 6.0).clamp(self.r_floor, self.r_max)
     }
 
     /// Least squares of the filtered rate on the landing flow, forgetting
@@ -540,18 +563,8 @@ impl LevelEstimator {
             newest: 0,
             len: 0,
             model_flow: [0.0; HISTORY_TICKS],
-            liquid: Channel::new(
-                config.liquid_noise,
-                config.noise_max,
-                config.liquid_rate_noises(),
-                true,
-            ),
-            foam: Channel::new(
-                config.foam_noise,
-                config.noise_max,
-                config.foam_rate_noises(),
-                false,
-            ),
+            liquid: Channel::liquid(&config),
+            foam: Channel::foam(&config),
             capture: None,
             samples: 0,
             high: HighOutliers::new(),
@@ -566,8 +579,8 @@ impl LevelEstimator {
         self.high.clear();
         let c = self.config;
         let (gl, gf) = (self.liquid, self.foam);
-        self.liquid = Channel::new(c.liquid_noise, c.noise_max, c.liquid_rate_noises(), true);
-        self.foam = Channel::new(c.foam_noise, c.noise_max, c.foam_rate_noises(), false);
+        self.liquid = Channel::liquid(&c);
+        self.foam = Channel::foam(&c);
         // The container and the can are the same: what was learned of the
         // gain still holds. A restarted perception's noise is learned again.
         for (new, old) in [(&mut self.liquid, gl), (&mut self.foam, gf)] {

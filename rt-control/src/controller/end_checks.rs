@@ -6,6 +6,7 @@
 use super::frames::FrameKind;
 use super::stage::StageState;
 use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S};
+use crate::config::ControllerConfig;
 use crate::level_estimator::LevelNow;
 use shared_types::{Outcome, NS_PER_MS};
 
@@ -69,7 +70,7 @@ impl Controller {
             fresh: self.frames.fresh(now, c.estimate_fresh_ms),
             liquid,
             foam,
-            settled: liquid + c.foam_liquid_fraction * (foam - liquid).max(0.0),
+            settled: settled_level(&c, &level),
             head_seen,
             foam_gone,
         })
@@ -83,7 +84,8 @@ impl Controller {
     /// a level seen without a stream or the arm in view decides.
     fn time_out(&mut self, now: u64) {
         let deadline_ns = self.config.estimate_deadline_ms * NS_PER_MS;
-        self.pour.levels_refused = self.frames.newest_kind() == FrameKind::Valid
+        self.pour.levels_refused = self.config.second_look_shortfall > 0.0
+            && self.frames.newest_kind() == FrameKind::Valid
             && self
                 .frames
                 .newest_capture_ns()
@@ -165,4 +167,11 @@ impl Controller {
             }
         }
     }
+}
+
+/// Where the liquid will stand once the head has come down: the liquid
+/// plus the share of the foam above it that is liquid.
+pub(super) fn settled_level(c: &ControllerConfig, level: &LevelNow) -> f64 {
+    let head = (level.foam_top_level - level.liquid_level).max(0.0);
+    level.liquid_level + c.foam_liquid_fraction * head
 }

@@ -26,13 +26,10 @@ pub(super) struct Pour {
     pub at_max_since: Option<(u64, f64)>,
     /// This pour has waited for its head once (a top-up does not again).
     pub waited_for_head: bool,
-    /// This pour has topped up once on its second look upright (it does
-    /// not again).
-    pub looked_again: bool,
     /// Pour time before the second look's top-up, ms (0 before it).
     pub earlier_pour_ms: f32,
     /// The tilt the top-up's InitialPour goes to, rad, fixed when it
-    /// starts (`None`: no top-up).
+    /// starts (`None`: no top-up; a pour tops up once at most).
     pub top_up_tilt_rad: Option<f64>,
     /// It ended `PerceptionTimeout` while valid levels kept coming, refused
     /// by the level source (perception alive): it settles and takes its
@@ -58,7 +55,6 @@ impl Pour {
             max_tilt_rad: 0.0,
             at_max_since: None,
             waited_for_head: false,
-            looked_again: false,
             earlier_pour_ms: 0.0,
             top_up_tilt_rad: None,
             levels_refused: false,
@@ -97,11 +93,15 @@ impl Pour {
     /// waited for again (the watches start afresh, as at the first tilt).
     pub fn start_top_up(&mut self, now: u64, tilt_rad: f64) {
         self.outcome = Outcome::Pending;
-        self.looked_again = true;
         self.levels_refused = false;
         self.top_up_tilt_rad = Some(tilt_rad);
         self.earlier_pour_ms = self.pour_time_ms;
         self.start_tilting(now);
+    }
+
+    /// This pour has topped up on its second look upright.
+    pub fn topped_up(&self) -> bool {
+        self.top_up_tilt_rad.is_some()
     }
 
     /// The pour clock, while it runs.

@@ -21,7 +21,7 @@ impl Controller {
         if self.pour.target_cut {
             flags |= ControllerStatus::FLAG_TARGET_CUT;
         }
-        if self.pour.looked_again {
+        if self.pour.topped_up() {
             flags |= ControllerStatus::FLAG_TOPPED_UP;
         }
         if matches!(

@@ -2,6 +2,7 @@
 //! each: PrePour (is there a glass to pour into?) and Settling (has the
 //! level in it settled?). Each returns the tilt goal it wants, rad.
 
+use super::end_checks::settled_level;
 use super::frames::FrameKind;
 use super::stage::StageState;
 use super::{Controller, MIN_SAMPLES_TO_STOP, STOPPED_RISE_RATE_PER_S, UPRIGHT_RAD};
@@ -88,16 +89,14 @@ impl Controller {
         let reached = matches!(self.pour.outcome, Outcome::Done | Outcome::ContainerFull)
             || (self.pour.outcome == Outcome::PerceptionTimeout && self.pour.levels_refused);
         if !reached
-            || self.pour.looked_again
+            || self.pour.topped_up()
             || self.pour.hold_tilt_rad.is_some()
             || c.second_look_shortfall <= 0.0
         {
             return None;
         }
         let level = self.frames.level(now)?;
-        let head = (level.foam_top_level - level.liquid_level).max(0.0);
-        let settled = level.liquid_level + c.foam_liquid_fraction * head;
-        if settled >= self.pour.target_level - c.second_look_shortfall {
+        if settled_level(&c, &level) >= self.pour.target_level - c.second_look_shortfall {
             return None;
         }
         let kept_ml = (self.can.fill_ml - self.frames.estimator().model_poured_ml()).max(0.0);
