@@ -445,6 +445,13 @@ impl ControllerConfig {
         check("estimator.foam_noise", e.foam_noise, 1e-5, 0.1)?;
         check("estimator.noise_max", e.noise_max, 0.0, 0.1)?;
         check(
+            "estimator.restart_confidence_min",
+            e.restart_confidence_min,
+            0.0,
+            1.0,
+        )?;
+        check_ms("estimator.unsure_alive_ms", e.unsure_alive_ms, 0, 2000)?;
+        check(
             "estimator.liquid_rate_noise",
             e.liquid_rate_noise,
             1e-5,

@@ -43,7 +43,15 @@
 //! never believed, however many frames agree (`FrameVerdict::BeforeFlow`:
 //! the arm coming over the glass, its shadow); such a frame still shows
 //! perception alive to the deadline watchdog, as nothing is at stake before
-//! the can pours. A perception restart
+//! the can pours. Agreeing high reads restart the levels only on a clear
+//! edge (perception's confidence at least `restart_confidence_min`), and a
+//! frame after a gap longer than the history restarts them higher than
+//! they were carried only on a clear edge too: the arm and the can over
+//! the glass on cameras 2 and 3 read 0.1-0.9 with confidence 0.03-0.30 and
+//! ended pours far short. Such a frame (`FrameVerdict::Unsure`) keeps the
+//! deadline alive for `unsure_alive_ms` after the last frame believed,
+//! while the levels run on the model and the tilt holds. A perception
+//! restart
 //! ([`LevelEstimator::clear`]) starts the levels again; the can model keeps
 //! its content (the can does not refill). Anything not finite is refused,
 //! and a state that stops being finite starts again.
@@ -60,7 +68,10 @@ use shared_types::NS_PER_MS;
 /// Ticks of input history kept: the span from the newest capture to the
 /// next one and on to the present, 1 ms apart. 512 ms covers the
 /// controller's 150 ms perception deadline and the 150 ms fall with room to
-/// spare; a longer gap starts the filter again from the next frame.
+/// spare; a longer gap starts the filter again from the next frame (unless
+/// it is an unsure high read). Across a longer run of unsure frames the
+/// levels are carried from the oldest tick kept, at the flow landing at the
+/// capture before it.
 pub const HISTORY_TICKS: usize = 512;
 
 const NS_PER_S: f64 = 1e9;
@@ -160,6 +171,21 @@ pub struct EstimatorConfig {
     /// rate: levels restarted on a wobbling false read (the arm over the
     /// glass) show wild rates that would end the pour far short.
     pub rise_rate_max_per_s: f64,
+    /// The confidence a high outlier needs to count toward the agreeing
+    /// outliers that restart the levels (0.5; 0: any, the rule before). The
+    /// false high reads that ended pours early on tuning seeds (the arm and
+    /// the can over the glass on cameras 2 and 3) came with 0.03-0.30, true
+    /// reads of a dark drink or sprite with 1.0, true reads of water on
+    /// camera 3 with 0.15-0.25: a level that jumps is believed on a clear
+    /// edge only.
+    pub restart_confidence_min: f64,
+    /// How long after the last frame taken (or refused before the can
+    /// poured) unsure high outliers (under `restart_confidence_min`) still
+    /// show perception alive, ms (1000). The can holds its tilt meanwhile
+    /// and the levels run on the can model, as between frames; after it,
+    /// such frames age toward the deadline as any misread does. The false
+    /// reads above lasted 0.1-1 s while the can poured.
+    pub unsure_alive_ms: u64,
 }
 
 impl Default for EstimatorConfig {
@@ -176,6 +202,8 @@ impl Default for EstimatorConfig {
             foam_rate_noise_still: 0.0036,
             gain_memory_ms: 2000,
             rise_rate_max_per_s: 0.4,
+            restart_confidence_min: 0.5,
+            unsure_alive_ms: 1000,
         }
     }
 }
@@ -517,6 +545,13 @@ pub enum FrameVerdict {
     /// A rise before the can has poured anything: not taken, but
     /// perception is alive (nothing is at stake before the can pours).
     BeforeFlow,
+    /// A high outlier on a weak edge (confidence under
+    /// `restart_confidence_min`), within `unsure_alive_ms` of the last
+    /// frame taken (or refused before the can poured): not taken and never
+    /// believed, but perception answered, so the deadline does not run out
+    /// yet; the controller holds the tilt (not `fresh`) and the can pours
+    /// on as between frames.
+    Unsure,
 }
 
 impl FrameVerdict {
@@ -525,9 +560,17 @@ impl FrameVerdict {
         matches!(self, FrameVerdict::Taken | FrameVerdict::Restarted)
     }
 
-    /// Perception answered in time: taken, or refused only because the
-    /// can has not poured yet. Misreads while it pours are not.
+    /// Perception answered in time: taken, refused only because the can
+    /// has not poured yet, or unsure a while. Misreads while it pours are
+    /// not.
     pub fn alive(self) -> bool {
+        self.fresh() || self == FrameVerdict::Unsure
+    }
+
+    /// The levels may be acted on (the tilt may rise): taken, or refused
+    /// only because the can has not poured yet. An unsure frame keeps the
+    /// deadline alive but holds the tilt.
+    pub fn fresh(self) -> bool {
         self.taken() || self == FrameVerdict::BeforeFlow
     }
 }
@@ -548,6 +591,10 @@ pub struct LevelEstimator {
     /// Capture time of the posterior and the landing flow there; `None`
     /// while no frame has been taken in since the (re)start.
     capture: Option<(u64, f64)>,
+    /// Capture time of the newest frame taken, or refused only because the
+    /// can had not poured: how long unsure reads have stood in for levels
+    /// is counted from it.
+    believed_ns: u64,
     samples: usize,
     /// High outliers refused in a row.
     high: HighOutliers,
@@ -566,6 +613,7 @@ impl LevelEstimator {
             liquid: Channel::liquid(&config),
             foam: Channel::foam(&config),
             capture: None,
+            believed_ns: 0,
             samples: 0,
             high: HighOutliers::new(),
         }
@@ -676,12 +724,14 @@ impl LevelEstimator {
     }
 
     /// A frame captured at `capture_time_ns` reading `liquid_level` and
-    /// `foam_top_level`, fused at its capture time (module doc).
+    /// `foam_top_level` with perception's `confidence` (0..1), fused at its
+    /// capture time (module doc).
     pub fn frame(
         &mut self,
         capture_time_ns: u64,
         liquid_level: f64,
         foam_top_level: f64,
+        confidence: f64,
     ) -> FrameVerdict {
         if !(liquid_level.is_finite() && foam_top_level.is_finite()) {
             return FrameVerdict::NotFinite;
@@ -694,16 +744,21 @@ impl LevelEstimator {
         if capture_time_ns <= last_capture {
             return FrameVerdict::Old;
         }
-        // Older than the history reaches: nothing to carry the state by.
-        if self.oldest_time().is_none_or(|t| last_capture < t) {
-            self.restart_at(capture_time_ns, liquid_level, foam_top_level);
-            return FrameVerdict::Restarted;
-        }
         let (prior_liquid, prior_foam, landing) = self.prior_at(capture_time_ns);
         let mut liquid_prior = self.liquid;
         liquid_prior.x = prior_liquid.x;
         liquid_prior.p = prior_liquid.p;
         let (nu, s) = liquid_prior.innovation(liquid_level);
+        // Older than the history reaches: nothing to carry the state by
+        // exactly, start again, unless on a weak edge above the levels
+        // carried roughly (see below).
+        if self.oldest_time().is_none_or(|t| last_capture < t) {
+            if nu > OUTLIER_LEVEL && confidence < self.config.restart_confidence_min {
+                return self.unsure(capture_time_ns);
+            }
+            self.restart_at(capture_time_ns, liquid_level, foam_top_level);
+            return FrameVerdict::Restarted;
+        }
         let gate = OUTLIER_LEVEL.max(GATE_SIGMAS * s.sqrt());
         if nu < -gate {
             // While pouring a level never drops: a low outlier is a misread,
@@ -715,9 +770,15 @@ impl LevelEstimator {
         // something else in view (the arm coming over the glass, its
         // shadow), however often it repeats, and however wide the gate.
         if nu > OUTLIER_LEVEL && self.flow.poured_ml() < NOTHING_POURED_ML {
+            self.believed_ns = capture_time_ns;
             return FrameVerdict::BeforeFlow;
         }
         if nu > gate {
+            // A jump read on a weak edge is no evidence the level is there
+            // (the arm or the can over the glass): it never restarts.
+            if confidence < self.config.restart_confidence_min {
+                return self.unsure(capture_time_ns);
+            }
             // Agreeing outliers restart the levels: the level really is
             // there.
             if !self.high.refuse(liquid_level) {
@@ -739,9 +800,21 @@ impl LevelEstimator {
             channel.learn_gain(landing, keep);
         }
         self.capture = Some((capture_time_ns, landing));
+        self.believed_ns = capture_time_ns;
         self.samples += 1;
         self.predict_now();
         FrameVerdict::Taken
+    }
+
+    /// A frame not believed for its weak edge: perception alive while
+    /// such frames have stood in for levels at most `unsure_alive_ms`.
+    fn unsure(&self, capture_time_ns: u64) -> FrameVerdict {
+        let unsure_ns = capture_time_ns.saturating_sub(self.believed_ns);
+        if unsure_ns <= self.config.unsure_alive_ms * NS_PER_MS {
+            FrameVerdict::Unsure
+        } else {
+            FrameVerdict::Outlier
+        }
     }
 
     /// Starts both levels at this frame.
@@ -751,6 +824,7 @@ impl LevelEstimator {
         self.foam.start(foam_top_level);
         let landing = self.landing_at(capture_time_ns);
         self.capture = Some((capture_time_ns, landing));
+        self.believed_ns = capture_time_ns;
         self.samples = 1;
         self.predict_now();
     }
@@ -939,7 +1013,7 @@ mod tests {
             }
             while pending.first().is_some_and(|c| now >= c + LATENCY_NS) {
                 let c = pending.remove(0);
-                e.frame(c, level(c), level(c) + 0.05);
+                e.frame(c, level(c), level(c) + 0.05, 1.0);
             }
             each(now, e);
         }
@@ -1024,7 +1098,7 @@ mod tests {
         for _ in 0..30 {
             t += FRAME_PERIOD_NS;
             e.tick(t, 0.0);
-            assert!(e.frame(t, 0.3, 0.3).taken());
+            assert!(e.frame(t, 0.3, 0.3, 1.0).taken());
         }
         // The can lets a little go (about 1 ml in the model): from now on a
         // level may rise.
@@ -1040,14 +1114,14 @@ mod tests {
         for misread in [0.4, 0.1] {
             t += FRAME_PERIOD_NS;
             e.tick(t, 0.0);
-            assert_eq!(e.frame(t, misread, misread), FrameVerdict::Outlier);
+            assert_eq!(e.frame(t, misread, misread, 1.0), FrameVerdict::Outlier);
         }
         let after = e.now().unwrap();
         assert_eq!(after.liquid_at_capture, before.liquid_at_capture);
         assert!((after.liquid_level - 0.3).abs() < 1e-3, "{after:?}");
         // A frame not newer than the newest is old.
         assert_eq!(
-            e.frame(t - FRAME_PERIOD_NS * 3, 0.3, 0.3),
+            e.frame(t - FRAME_PERIOD_NS * 3, 0.3, 0.3, 1.0),
             FrameVerdict::Old
         );
         // High reads that agree (with each other, not with the first
@@ -1056,7 +1130,7 @@ mod tests {
         for _ in 0..3 {
             t += FRAME_PERIOD_NS;
             e.tick(t, 0.0);
-            verdicts.push(e.frame(t, 0.5, 0.5));
+            verdicts.push(e.frame(t, 0.5, 0.5, 1.0));
         }
         assert_eq!(
             verdicts,
@@ -1067,6 +1141,56 @@ mod tests {
             ]
         );
         assert_eq!(e.now().unwrap().liquid_level, 0.5);
+    }
+
+    /// High reads on a weak edge never restart the levels, however many
+    /// agree (camera 3 reads the can over the glass at 0.86 with confidence
+    /// 0.1): refused as `Unsure`, alive for `unsure_alive_ms` after the
+    /// last frame taken, then as outliers. The same reads on a clear edge
+    /// restart.
+    #[test]
+    fn level_estimator_never_restarts_on_a_weak_edge_works() {
+        for (confidence, restarts) in [(0.1, false), (0.9, true)] {
+            let mut e = estimator();
+            e.tick(T0_NS, 0.0);
+            let mut t = T0_NS;
+            for _ in 0..30 {
+                t += FRAME_PERIOD_NS;
+                e.tick(t, 0.0);
+                assert!(e.frame(t, 0.3, 0.3, 1.0).taken());
+            }
+            // The can lets a little go: from now on a level may rise.
+            for _ in 0..15 {
+                t += MS;
+                e.tick(t, 1.2);
+            }
+            let last_taken_ns = t - 15 * MS;
+            let mut verdicts = Vec::new();
+            for _ in 0..80 {
+                t += FRAME_PERIOD_NS;
+                e.tick(t, 0.0);
+                verdicts.push((t - last_taken_ns, e.frame(t, 0.86, 0.86, confidence)));
+            }
+            if restarts {
+                assert!(verdicts.iter().any(|(_, v)| *v == FrameVerdict::Restarted));
+                assert!(e.now().unwrap().liquid_level > 0.8);
+                continue;
+            }
+            let alive_ns = EstimatorConfig::default().unsure_alive_ms * MS;
+            assert!(verdicts
+                .last()
+                .is_some_and(|(since_ns, _)| *since_ns > alive_ns));
+            for (since_ns, verdict) in verdicts {
+                let expected = if since_ns <= alive_ns {
+                    FrameVerdict::Unsure
+                } else {
+                    FrameVerdict::Outlier
+                };
+                assert_eq!(verdict, expected, "{since_ns} ns after the last taken");
+                assert!(!verdict.taken());
+            }
+            assert!(e.now().unwrap().liquid_level < 0.35);
+        }
     }
 
     /// Before the can has poured, high reads never restart the levels,
@@ -1080,12 +1204,12 @@ mod tests {
         for _ in 0..10 {
             t += FRAME_PERIOD_NS;
             e.tick(t, 0.0);
-            assert!(e.frame(t, 0.0, 0.0).taken());
+            assert!(e.frame(t, 0.0, 0.0, 1.0).taken());
         }
         for _ in 0..20 {
             t += FRAME_PERIOD_NS;
             e.tick(t, 0.3);
-            let verdict = e.frame(t, 0.16, 0.16);
+            let verdict = e.frame(t, 0.16, 0.16, 1.0);
             assert_eq!(verdict, FrameVerdict::BeforeFlow);
             assert!(verdict.alive() && !verdict.taken());
         }
@@ -1116,7 +1240,7 @@ mod tests {
             e.tick(T0_NS + 1_000 * MS + k * MS, 0.0);
         }
         e.tick(resume_ns, 0.0);
-        assert_eq!(e.frame(resume_ns, 0.7, 0.7), FrameVerdict::Restarted);
+        assert_eq!(e.frame(resume_ns, 0.7, 0.7, 1.0), FrameVerdict::Restarted);
         let l = e.now().unwrap();
         assert_eq!((l.liquid_level, l.samples), (0.7, 1));
     }
@@ -1131,7 +1255,7 @@ mod tests {
         let t = T0_NS + 1_000 * MS;
         e.tick(t, 0.0);
         // Any level: nothing is left to call it an outlier against.
-        assert_eq!(e.frame(t, 0.05, 0.02), FrameVerdict::Restarted);
+        assert_eq!(e.frame(t, 0.05, 0.02, 1.0), FrameVerdict::Restarted);
         let l = e.now().unwrap();
         assert_eq!(l.samples, 1);
         assert_eq!(l.liquid_level, 0.05);
@@ -1178,7 +1302,7 @@ mod tests {
                 let capture = t.saturating_sub((r >> 24) % (600 * MS));
                 let liquid = values[(r >> 32) as usize % values.len()];
                 let foam = values[(r >> 40) as usize % values.len()];
-                e.frame(capture, liquid, foam);
+                e.frame(capture, liquid, foam, 1.0);
             }
             if let Some(l) = e.now() {
                 for v in [
@@ -1245,7 +1369,7 @@ mod tests {
             }
             while pending.first().is_some_and(|&(c, _)| t >= c + LATENCY_NS) {
                 let (c, l) = pending.remove(0);
-                e.frame(c, l, l);
+                e.frame(c, l, l, 1.0);
             }
             if t == T0_NS + 4_000 * MS + 150 * MS {
                 rate_at_stop = e.now().map(|l| l.rate_per_s);

@@ -33,8 +33,11 @@ pub(super) struct Frames {
     /// The newest estimate the level source took.
     last_valid: Option<LevelEstimate>,
     /// Capture time of the newest estimate that shows perception alive:
-    /// taken, or refused only because the can had not poured yet.
+    /// taken, refused only because the can had not poured yet, or unsure
+    /// (`FrameVerdict::Unsure`) a while.
     last_alive_ns: Option<u64>,
+    /// The same, unsure frames left out: the levels may be acted on.
+    last_fresh_ns: Option<u64>,
     /// Capture time of the first frame of the current run without container.
     absent_since_ns: Option<u64>,
     /// Capture time of the first frame of the current run of opaque frames.
@@ -53,6 +56,7 @@ impl Frames {
             newest_kind: FrameKind::None,
             last_valid: None,
             last_alive_ns: None,
+            last_fresh_ns: None,
             absent_since_ns: None,
             opaque_since_ns: None,
         }
@@ -111,16 +115,21 @@ impl Frames {
             let fitted = self
                 .filter
                 .push(e.frame_seq, e.capture_time_ns, liquid, foam);
-            let verdict = self.estimator.frame(e.capture_time_ns, liquid, foam);
-            let (taken, alive) = match self.source {
-                LevelSource::Estimator => (verdict.taken(), verdict.alive()),
-                LevelSource::Fit => (fitted, fitted),
+            let verdict =
+                self.estimator
+                    .frame(e.capture_time_ns, liquid, foam, f64::from(e.confidence));
+            let (taken, alive, fresh) = match self.source {
+                LevelSource::Estimator => (verdict.taken(), verdict.alive(), verdict.fresh()),
+                LevelSource::Fit => (fitted, fitted, fitted),
             };
             if taken {
                 self.last_valid = Some(*e);
             }
             if alive {
                 self.last_alive_ns = Some(e.capture_time_ns);
+            }
+            if fresh {
+                self.last_fresh_ns = Some(e.capture_time_ns);
             }
         }
     }
@@ -178,10 +187,13 @@ impl Frames {
         self.last_alive_ns.map(|t| now.saturating_sub(t))
     }
 
-    /// The newest valid estimate is at most `fresh_ms` old.
+    /// The newest estimate the levels may be acted on (alive, not unsure)
+    /// is at most `fresh_ms` old.
     pub fn fresh(&self, now: u64, fresh_ms: u64) -> bool {
-        self.valid_age_ns(now)
-            .is_some_and(|age| age <= fresh_ms * NS_PER_MS)
+        self.last_valid.is_some()
+            && self
+                .last_fresh_ns
+                .is_some_and(|t| now.saturating_sub(t) <= fresh_ms * NS_PER_MS)
     }
 
     /// Perception saw foam too thin to see the liquid under it (it then

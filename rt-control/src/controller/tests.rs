@@ -2,6 +2,7 @@
 
 use super::upright::TOP_UP_UNDER_FLOW_RAD;
 use super::*;
+use crate::level_estimator::EstimatorConfig;
 use shared_types::{FixedName, Validate};
 
 const MS: u64 = NS_PER_MS;
@@ -269,6 +270,8 @@ struct Scripted<F> {
     c: Controller,
     ms: u64,
     levels: F,
+    /// Perception's confidence in the frame captured at that time, ms.
+    confidence: fn(u64) -> f32,
     delivered: Option<LevelEstimate>,
 }
 
@@ -279,6 +282,7 @@ impl<F: Fn(u64) -> Option<(f32, f32)>> Scripted<F> {
             c: Controller::new(config).unwrap(),
             ms: 29,
             levels,
+            confidence: |_| 0.9,
             delivered: None,
         };
         let name = FixedName::new("coke").unwrap();
@@ -293,6 +297,7 @@ impl<F: Fn(u64) -> Option<(f32, f32)>> Scripted<F> {
         if let Some((liquid, foam)) = (self.levels)(k * 17) {
             let mut e = estimate(k + 1, k * 17 * MS, liquid);
             e.foam_top_level = foam;
+            e.confidence = (self.confidence)(k * 17);
             self.delivered = Some(e);
         }
         let inputs = Inputs {
@@ -484,6 +489,64 @@ fn levels_that_stop_time_out_without_a_second_look_works() {
     assert_eq!(finished.status.outcome(), Some(Outcome::PerceptionTimeout));
     assert!(!finished.status.topped_up());
     assert!(!finished.status.level_settled());
+}
+
+/// A false read on a weak edge while pouring (the can over the glass on
+/// camera 3): 0.86 with confidence 0.1 from 1.1 s to 1.5 s, over a level
+/// that rises 0.2 /s from 5 % at 1.1 s. The pour is not ended by it, the
+/// tilt holds meanwhile, and the pour ends at the target on the true reads
+/// after it. With `restart_confidence_min` 0 (the rule before) the false
+/// read ends it at once.
+#[test]
+fn false_read_on_a_weak_edge_holds_the_tilt_works() {
+    let levels = |ms: u64| {
+        let truth = 0.05 + 0.2 * (ms.saturating_sub(1_100) as f32 * 1e-3);
+        let level = if (1_100..1_500).contains(&ms) {
+            0.86
+        } else {
+            truth
+        };
+        Some((level, level))
+    };
+    let weak = |ms: u64| {
+        if (1_100..1_500).contains(&ms) {
+            0.1
+        } else {
+            0.9
+        }
+    };
+    let mut s = Scripted::pour(ControllerConfig::default(), 0.5, levels);
+    s.confidence = weak;
+    let mut tilt_at_unsure = None;
+    while s.ms < 1_700 {
+        let out = s.tick(None, None);
+        assert_ne!(s.c.stage(), Stage::Returning, "ended at {} ms", s.ms);
+        if s.ms == 1_100 + 30 + 100 {
+            tilt_at_unsure = Some(out.tilt_cmd_rad);
+        }
+        if (1_100 + 30 + 150..1_500).contains(&s.ms) {
+            let held = tilt_at_unsure.unwrap();
+            assert!(
+                out.tilt_cmd_rad <= held + 0.01,
+                "{} > {held}",
+                out.tilt_cmd_rad
+            );
+        }
+    }
+    let returning = s.run_until(Stage::Returning, 10_000);
+    assert_eq!(returning.status.outcome(), Some(Outcome::Done));
+    assert!(s.ms > 3_000, "done at {} ms", s.ms);
+
+    let before = ControllerConfig {
+        estimator: EstimatorConfig {
+            restart_confidence_min: 0.0,
+            ..EstimatorConfig::default()
+        },
+        ..ControllerConfig::default()
+    };
+    let mut s = Scripted::pour(before, 0.5, levels);
+    s.confidence = weak;
+    s.run_until(Stage::Returning, 1_700);
 }
 
 #[test]
