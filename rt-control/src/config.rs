@@ -647,6 +647,14 @@ mod tests {
             ("[estimator]\nfall_time_ms = 400", "estimator.fall_time_ms"),
             ("[estimator]\nliquid_noise = 0.0", "estimator.liquid_noise"),
             ("[estimator]\ndrain_time_ms = 10", "estimator.drain_time_ms"),
+            (
+                "[estimator]\nrestart_confidence_min = 1.5",
+                "estimator.restart_confidence_min",
+            ),
+            (
+                "[estimator]\nunsure_alive_ms = 5000",
+                "estimator.unsure_alive_ms",
+            ),
         ] {
             match ControllerConfig::from_toml_str(text) {
                 Err(LoadError::Invalid(ConfigError::OutOfRange { key, .. })) => {
