@@ -113,6 +113,9 @@ pub struct Row {
     pub target_pct: f64,
     pub runs: usize,
     pub done: usize,
+    /// The runs that did not succeed, counted by outcome (`perception_timeout`,
+    /// `no_container`, ...), in the order first met.
+    pub not_done: Vec<(String, usize)>,
     /// Runs within 2 % of the target by the scale, with no spill.
     pub within_2pct: usize,
     pub mean_abs_error_pct: f64,
@@ -275,6 +278,7 @@ fn row(
         target_pct: target,
         runs: runs.len(),
         done: runs.iter().filter(|s| sim_pour::succeeded(s)).count(),
+        not_done: not_done(runs),
         within_2pct: runs
             .iter()
             .zip(&errors)
@@ -295,20 +299,54 @@ fn row(
     }
 }
 
+/// The runs that did not succeed, counted by outcome.
+fn not_done(runs: &[Summary]) -> Vec<(String, usize)> {
+    count_outcomes(
+        runs.iter()
+            .filter(|s| !sim_pour::succeeded(s))
+            .map(|s| s.outcome.as_str()),
+    )
+}
+
+/// Each outcome with how often it came, in the order first met.
+fn count_outcomes<'a>(outcomes: impl Iterator<Item = &'a str>) -> Vec<(String, usize)> {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for outcome in outcomes {
+        match counts.iter_mut().find(|(o, _)| o == outcome) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((outcome.to_string(), 1)),
+        }
+    }
+    counts
+}
+
+/// `perception_timeout 2, no_container 1`, or `-` when every run succeeded.
+fn not_done_text(counts: &[(String, usize)]) -> String {
+    if counts.is_empty() {
+        return "-".to_string();
+    }
+    counts
+        .iter()
+        .map(|(outcome, n)| format!("{outcome} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The table, as Markdown.
 pub fn markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| drink | container | camera | target % | runs | done | within 2 %, no spill | mean abs error % | worst abs error % | mean / worst error ml | mean / worst error % of target | mean pour time s | max pour time s | mean / max spill ml | mean / max dribble ml |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| drink | container | camera | target % | runs | done | not done | within 2 %, no spill | mean abs error % | worst abs error % | mean / worst error ml | mean / worst error % of target | mean pour time s | max pour time s | mean / max spill ml | mean / max dribble ml |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {} | {} | {} | {:.2} | {:.2} | {:.1} / {:.1} | {:.2} / {:.2} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} / {:.1} |\n",
+            "| {} | {} | {} | {:.0} | {} | {} | {} | {} | {:.2} | {:.2} | {:.1} / {:.1} | {:.2} / {:.2} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} / {:.1} |\n",
             r.drink,
             r.container,
             r.camera,
             r.target_pct,
             r.runs,
             r.done,
+            not_done_text(&r.not_done),
             r.within_2pct,
             r.mean_abs_error_pct,
             r.worst_abs_error_pct,
@@ -330,6 +368,25 @@ pub fn markdown(rows: &[Row]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn not_done_counts_each_outcome_works() {
+        let counts = count_outcomes(
+            ["perception_timeout", "no_container", "perception_timeout"].into_iter(),
+        );
+        assert_eq!(
+            counts,
+            [
+                ("perception_timeout".to_string(), 2),
+                ("no_container".to_string(), 1)
+            ]
+        );
+        assert_eq!(
+            not_done_text(&counts),
+            "perception_timeout 2, no_container 1"
+        );
+        assert_eq!(not_done_text(&[]), "-");
+    }
 
     #[test]
     fn parse_seeds_works() {

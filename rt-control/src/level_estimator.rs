@@ -749,11 +749,14 @@ impl LevelEstimator {
         liquid_prior.x = prior_liquid.x;
         liquid_prior.p = prior_liquid.p;
         let (nu, s) = liquid_prior.innovation(liquid_level);
+        // A jump read on a weak edge is no evidence the level is there (the
+        // arm or the can over the glass): it never restarts the levels.
+        let weak_jump = nu > OUTLIER_LEVEL && confidence < self.config.restart_confidence_min;
         // Older than the history reaches: nothing to carry the state by
-        // exactly, start again, unless on a weak edge above the levels
-        // carried roughly (see below).
+        // exactly, start again, unless on a weak jump above the levels
+        // carried roughly.
         if self.oldest_time().is_none_or(|t| last_capture < t) {
-            if nu > OUTLIER_LEVEL && confidence < self.config.restart_confidence_min {
+            if weak_jump {
                 return self.unsure(capture_time_ns);
             }
             self.restart_at(capture_time_ns, liquid_level, foam_top_level);
@@ -774,9 +777,7 @@ impl LevelEstimator {
             return FrameVerdict::BeforeFlow;
         }
         if nu > gate {
-            // A jump read on a weak edge is no evidence the level is there
-            // (the arm or the can over the glass): it never restarts.
-            if confidence < self.config.restart_confidence_min {
+            if weak_jump {
                 return self.unsure(capture_time_ns);
             }
             // Agreeing outliers restart the levels: the level really is
@@ -1090,8 +1091,10 @@ mod tests {
         assert!(fixed > 2.0 * learned, "fixed {fixed}, learned {learned}");
     }
 
-    #[test]
-    fn level_estimator_rejects_an_outlier_works() {
+    /// An estimator that took 30 frames at 0.3, after which the can let a
+    /// little go (about 1 ml in the model): from then on a level may rise.
+    /// It, the present, and the last frame's capture time.
+    fn poured_a_little_at_0_3() -> (LevelEstimator, u64, u64) {
         let mut e = estimator();
         e.tick(T0_NS, 0.0);
         let mut t = T0_NS;
@@ -1100,12 +1103,17 @@ mod tests {
             e.tick(t, 0.0);
             assert!(e.frame(t, 0.3, 0.3, 1.0).taken());
         }
-        // The can lets a little go (about 1 ml in the model): from now on a
-        // level may rise.
+        let last_taken_ns = t;
         for _ in 0..15 {
             t += MS;
             e.tick(t, 1.2);
         }
+        (e, t, last_taken_ns)
+    }
+
+    #[test]
+    fn level_estimator_rejects_an_outlier_works() {
+        let (mut e, mut t, _) = poured_a_little_at_0_3();
         t += MS;
         e.tick(t, 0.0);
         assert!(e.flow.poured_ml() > NOTHING_POURED_ML);
@@ -1151,20 +1159,7 @@ mod tests {
     #[test]
     fn level_estimator_never_restarts_on_a_weak_edge_works() {
         for (confidence, restarts) in [(0.1, false), (0.9, true)] {
-            let mut e = estimator();
-            e.tick(T0_NS, 0.0);
-            let mut t = T0_NS;
-            for _ in 0..30 {
-                t += FRAME_PERIOD_NS;
-                e.tick(t, 0.0);
-                assert!(e.frame(t, 0.3, 0.3, 1.0).taken());
-            }
-            // The can lets a little go: from now on a level may rise.
-            for _ in 0..15 {
-                t += MS;
-                e.tick(t, 1.2);
-            }
-            let last_taken_ns = t - 15 * MS;
+            let (mut e, mut t, last_taken_ns) = poured_a_little_at_0_3();
             let mut verdicts = Vec::new();
             for _ in 0..80 {
                 t += FRAME_PERIOD_NS;

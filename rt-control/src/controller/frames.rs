@@ -178,8 +178,8 @@ impl Frames {
         self.last_valid
     }
 
-    /// Age of the newest estimate that showed perception alive (taken, or
-    /// refused only because the can had not poured:
+    /// Age of the newest estimate that showed perception alive (taken,
+    /// refused only because the can had not poured, or unsure a while:
     /// [`crate::level_estimator::FrameVerdict::alive`]),
     /// ns; `None` if no valid one ever arrived.
     pub fn valid_age_ns(&self, now: u64) -> Option<u64> {
