@@ -191,6 +191,7 @@ pub fn request(
         hold_tilt_deg: None,
         scale_readings: 1,
         calibration: sim_pour::CalibrationChoice::Saved,
+        glass: sim_pour::CalibrationChoice::Saved,
     }
 }
 

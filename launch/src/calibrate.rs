@@ -152,6 +152,7 @@ fn run_steps(
             hold_tilt_deg: Some(angle_deg),
             scale_readings: p.readings,
             calibration: CalibrationChoice::Off,
+            glass: CalibrationChoice::Off,
             progress: false,
             ..p.cell.clone()
         };
@@ -199,7 +200,7 @@ fn run_steps(
             );
         }
         if let Some(density) = density_g_ml {
-            match typed_readings(input, angle_deg, p.readings, density) {
+            match typed_readings(input, &format!("{angle_deg} deg"), p.readings, density) {
                 Ok(r) => done.readings_ml = r,
                 Err(e) => {
                     report.steps.push(done);
@@ -244,36 +245,32 @@ fn run_steps(
 }
 
 /// The drink's nominal density from the cell's catalogue, g/ml.
-fn density_of(drink: &str) -> Result<f64, String> {
+pub(crate) fn density_of(drink: &str) -> Result<f64, String> {
     let sim_bin = sibling(&binary_dir(), "pour-sim").map_err(|e| format!("{e:#}"))?;
     Catalogue::drink_density_of(&sim_bin, drink)
         .map_err(|e| e.to_string())?
         .ok_or_else(|| format!("no density known for {drink}: readings in grams cannot become ml"))
 }
 
-/// Asks for `count` readings of the step at `angle_deg`: grams (the
-/// default unit) or ml, one a line; a line that is no reading is asked
-/// again, the end of the input ends the protocol.
-fn typed_readings(
+/// Asks for `count` readings of the step `step` names ("50 deg"): grams
+/// (the default unit) or ml, one a line; a line that is no reading is
+/// asked again, the end of the input ends the protocol.
+pub(crate) fn typed_readings(
     input: &mut impl BufRead,
-    angle_deg: f64,
+    step: &str,
     count: usize,
     density_g_ml: f64,
 ) -> Result<Vec<f64>, String> {
     let mut readings = Vec::with_capacity(count);
     while readings.len() < count {
         eprint!(
-            "pour calibrate: {angle_deg} deg, scale reading {} of {count} (g, or ml with \"ml\"): ",
+            "pour calibrate: {step}, scale reading {} of {count} (g, or ml with \"ml\"): ",
             readings.len() + 1
         );
         let _ = std::io::stderr().flush();
         let mut line = String::new();
         match input.read_line(&mut line) {
-            Ok(0) => {
-                return Err(format!(
-                    "the input ended before the readings of {angle_deg} deg"
-                ))
-            }
+            Ok(0) => return Err(format!("the input ended before the readings of {step}")),
             Ok(_) => {}
             Err(e) => return Err(format!("reading the input: {e}")),
         }
@@ -327,10 +324,10 @@ mod tests {
     fn typed_readings_ask_again_and_end_works() {
         let mut input = std::io::Cursor::new("12\nnope\n13 ml\n");
         assert_eq!(
-            typed_readings(&mut input, 50.0, 2, 2.0),
+            typed_readings(&mut input, "50 deg", 2, 2.0),
             Ok(vec![6.0, 13.0])
         );
         let mut short = std::io::Cursor::new("12\n");
-        assert!(typed_readings(&mut short, 50.0, 2, 1.0).is_err());
+        assert!(typed_readings(&mut short, "50 deg", 2, 1.0).is_err());
     }
 }

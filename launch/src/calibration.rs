@@ -50,6 +50,10 @@ pub enum CalibrationError {
     },
     #[error("{path}: {why}")]
     Invalid { path: String, why: String },
+    #[error("no weighed pour to measure the glass with")]
+    NoGlassPours,
+    #[error("the pour to {target_pct} % has no scale reading")]
+    NoGlassReadings { target_pct: f64 },
     #[error("cannot write the calibration as TOML: {0}")]
     Serialize(#[from] toml::ser::Error),
 }
@@ -276,13 +280,18 @@ impl Calibration {
 /// Where `drink`'s calibration is saved by default: `$POUR_CALIBRATION_DIR`,
 /// else the user's data directory (`~/.local/share/pour/calibration`).
 pub fn default_path(drink: &str) -> Result<PathBuf, CalibrationError> {
-    let dir = match std::env::var_os(CALIBRATION_DIR_ENV).filter(|d| !d.is_empty()) {
-        Some(dir) => PathBuf::from(dir),
+    Ok(calibration_dir()?.join(format!("{drink}.toml")))
+}
+
+/// The folder calibrations (and measured glasses) are saved in:
+/// `$POUR_CALIBRATION_DIR`, else `~/.local/share/pour/calibration`.
+pub fn calibration_dir() -> Result<PathBuf, CalibrationError> {
+    match std::env::var_os(CALIBRATION_DIR_ENV).filter(|d| !d.is_empty()) {
+        Some(dir) => Ok(PathBuf::from(dir)),
         None => dirs::data_dir()
             .map(|d| d.join("pour").join("calibration"))
-            .ok_or(CalibrationError::NoDir)?,
-    };
-    Ok(dir.join(format!("{drink}.toml")))
+            .ok_or(CalibrationError::NoDir),
+    }
 }
 
 /// What the controller's can model says of the can a pour starts with.

@@ -12,8 +12,22 @@ use crate::sim_pour;
 use anyhow::Result;
 use serde::Serialize;
 
-/// The first evaluation seed; trial k runs on `FIRST_SEED + k`.
+/// The first evaluation seed; by default trial k runs on `FIRST_SEED + k`.
 pub const FIRST_SEED: u64 = 1000;
+
+/// What `pour experiments` runs besides the rows.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Trials a row.
+    pub trials: usize,
+    /// Trial k runs on seed `first_seed + k` (at least [`FIRST_SEED`]).
+    pub first_seed: u64,
+    /// rt-control's configuration (`None`: its defaults).
+    pub controller_config: Option<std::path::PathBuf>,
+    /// Measure each trial's glass first ([`measured_glass`]), saved in and
+    /// reused from this folder.
+    pub glass_dir: Option<std::path::PathBuf>,
+}
 
 /// One row of the paper's tables: what it asked and what it got (Final and
 /// sigma in % of the container's height; P.V. predicted volume, F.V. the
@@ -271,6 +285,8 @@ pub struct Row {
     /// ... and the can model's outflow with the calibration's equilibrium.
     pub volume_error_calibrated_flow: ErrorStats,
     pub seeds: Vec<u64>,
+    /// ... and vision through the trial's glass as measured (`--measure-glass`).
+    pub volume_error_vision_glass: ErrorStats,
 }
 
 /// Mean, sigma and the largest magnitude of a set of errors (sign kept).
@@ -305,21 +321,20 @@ fn mean_sd(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// Runs `trials` pours for each of `rows`, rt-control on
-/// `controller_config` (`None`: its defaults); `each` sees every summary.
+/// Runs `o.trials` pours for each of `rows` as `o` says; `each` sees every
+/// summary.
 pub fn run(
     rows: &[PaperRow],
-    trials: usize,
-    controller_config: Option<&std::path::Path>,
+    o: &Options,
     mut each: impl FnMut(&PaperRow, &Summary),
 ) -> Result<Vec<Row>> {
     let mut out = Vec::new();
     for paper in rows {
-        let seeds: Vec<u64> = (0..trials as u64).map(|k| FIRST_SEED + k).collect();
+        let seeds: Vec<u64> = (0..o.trials as u64).map(|k| o.first_seed + k).collect();
         let mut runs = Vec::new();
         for &seed in &seeds {
-            let request = sim_pour::SimPour {
-                controller_config: controller_config.map(std::path::Path::to_path_buf),
+            let mut request = sim_pour::SimPour {
+                controller_config: o.controller_config.clone(),
                 ..bench::request(
                     paper.drink,
                     paper.container,
@@ -329,6 +344,18 @@ pub fn run(
                     seed,
                 )
             };
+            if let Some(dir) = &o.glass_dir {
+                request.glass = match measured_glass(dir, &request) {
+                    Ok(path) => sim_pour::CalibrationChoice::File(path),
+                    Err(e) => {
+                        eprintln!(
+                            "pour experiments: the {} of seed {seed} on camera {} was not measured: {e}",
+                            paper.container, paper.camera
+                        );
+                        sim_pour::CalibrationChoice::Off
+                    }
+                };
+            }
             let summary = sim_pour::run(&request).map_err(|f| f.error)?;
             each(paper, &summary);
             runs.push(summary);
@@ -373,17 +400,55 @@ pub fn run(
             volume_error_calibrated: error_of(&|s| s.predicted_volume_ml_calibrated),
             volume_error_calibrated_flow: error_of(&|s| s.predicted_volume_ml_calibrated_flow),
             seeds,
+            volume_error_vision_glass: error_of(&|s| s.predicted_volume_ml_vision_glass),
         });
     }
     Ok(out)
+}
+
+/// The glass of `trial` (its container, camera and perturbation seed)
+/// measured as `pour calibrate-glass` does (water, its default levels), saved
+/// in `dir` and reused from there when it was measured before.
+pub fn measured_glass(
+    dir: &std::path::Path,
+    trial: &sim_pour::SimPour,
+) -> Result<std::path::PathBuf, String> {
+    let out = dir.join(format!(
+        "glass-{}-camera-{}-perturb-{}.toml",
+        trial.container, trial.camera, trial.perturb
+    ));
+    if crate::glass::Glass::load(&out)
+        .is_ok_and(|g| g.mismatch(&trial.container, trial.perturb).is_none())
+    {
+        return Ok(out);
+    }
+    let targets_pct = crate::calibrate_glass::default_targets_pct(
+        &trial.container,
+        trial.controller_config.as_deref(),
+    )?;
+    let protocol = crate::calibrate_glass::Protocol {
+        cell: sim_pour::SimPour {
+            drink: "water".into(),
+            ..trial.clone()
+        },
+        targets_pct,
+        readings: 1,
+        typed: false,
+        out: out.clone(),
+    };
+    let report = crate::calibrate_glass::run(&protocol, &mut std::io::empty(), false);
+    match report.error {
+        None => Ok(out),
+        Some(e) => Err(e),
+    }
 }
 
 /// The volume predictors' errors (predicted minus the scale, ml), one line
 /// per row: mean, sigma and worst for each.
 pub fn predictors_markdown(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst | calibration at max tilt mean | sigma | worst | can model outflow, calibrated, mean | sigma | worst |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| drink | container | camera | target | vision+curve mean | sigma | worst | can model outflow mean | sigma | worst | cylinder at max tilt mean | sigma | worst | calibration at max tilt mean | sigma | worst | can model outflow, calibrated, mean | sigma | worst | vision+measured glass mean | sigma | worst |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let cells = |e: &ErrorStats| {
         if e.n == 0 {
@@ -394,7 +459,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
     };
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.0} | {} | {} | {} | {} | {} | {} |\n",
             r.paper.drink,
             r.paper.container,
             r.paper.camera,
@@ -404,6 +469,7 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
             cells(&r.volume_error_cylinder),
             cells(&r.volume_error_calibrated),
             cells(&r.volume_error_calibrated_flow),
+            cells(&r.volume_error_vision_glass),
         ));
     }
     let all = |pick: fn(&Row) -> &ErrorStats| {
@@ -421,12 +487,13 @@ pub fn predictors_markdown(rows: &[Row]) -> String {
         format!("mean {mean:+.1} ml, worst {worst:+.1} ml over {n} trials")
     };
     out.push_str(&format!(
-        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}; calibration at max tilt {}; can model outflow, calibrated, {}.\n",
+        "\nAll rows: vision+curve {}; can model outflow {}; cylinder at max tilt {}; calibration at max tilt {}; can model outflow, calibrated, {}; vision+measured glass {}.\n",
         all(|r| &r.volume_error_vision),
         all(|r| &r.volume_error_flow),
         all(|r| &r.volume_error_cylinder),
         all(|r| &r.volume_error_calibrated),
         all(|r| &r.volume_error_calibrated_flow),
+        all(|r| &r.volume_error_vision_glass),
     ));
     out
 }

@@ -82,6 +82,45 @@ enum Command {
     /// `predicted_volume_ml_calibrated`). In pour-sim, or with --typed the
     /// operator types the readings of a real scale.
     Calibrate(CalibrateArgs),
+    /// Measures the glass on the table: pours to a few levels, each into
+    /// the empty glass, and weighs each settled level (three readings, 1 s
+    /// apart) beside the level vision read; fits the one factor by which
+    /// this glass holds more or less than the catalogue's kind, shows it
+    /// with its residuals and saves it where `pour sim` uses it (the
+    /// report's `predicted_volume_ml_vision_glass`). In pour-sim the glass
+    /// is the one --perturb drew; with --typed the operator types the
+    /// readings of a real scale.
+    CalibrateGlass(CalibrateGlassArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CalibrateGlassArgs {
+    /// The kind of glass (its catalogue entry, see pour sim --list).
+    #[arg(long, default_value = "cup")]
+    container: String,
+    /// Drink poured (the glass's volume does not depend on it; water
+    /// leaves no head to wait for).
+    #[arg(long, default_value = "water")]
+    drink: String,
+    /// Levels poured to, % of the height, comma separated (10-90);
+    /// default: half and all of what one can fills the glass to, at most
+    /// 80 % (40 and 80 in the cup).
+    #[arg(long, value_delimiter = ',')]
+    targets: Option<Vec<f64>>,
+    /// Scale readings a pour, 1 s apart.
+    #[arg(long, default_value_t = 3)]
+    readings: usize,
+    /// The operator types each reading (grams, or ml with "ml") on the
+    /// terminal or a pipe, instead of the scale service.
+    #[arg(long)]
+    typed: bool,
+    /// Where to save it; default: $POUR_CALIBRATION_DIR/glass-CONTAINER.toml,
+    /// else ~/.local/share/pour/calibration/glass-CONTAINER.toml, where
+    /// pour sim looks.
+    #[arg(long, value_name = "PATH")]
+    out: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    cell: CellArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -121,6 +160,10 @@ struct ExperimentsArgs {
     /// Trials per row (the paper ran 5).
     #[arg(long, default_value_t = 5)]
     trials: usize,
+    /// Trial k runs on seed FIRST_SEED + k (evaluation seeds: 1000 and up;
+    /// fresh ones for figures nobody has looked at).
+    #[arg(long, default_value_t = launch::experiments::FIRST_SEED)]
+    first_seed: u64,
     /// Only the rows whose table, drink, container or camera contains this
     /// (e.g. "IV:", "sprite", "bowl").
     #[arg(long)]
@@ -132,6 +175,11 @@ struct ExperimentsArgs {
     /// --controller-config`).
     #[arg(long)]
     controller_config: Option<std::path::PathBuf>,
+    /// Measure each trial's glass first (`pour calibrate-glass` through the
+    /// row's camera, water to 40 and 80 %), saved in and reused from DIR;
+    /// the predictor table then has vision+measured glass.
+    #[arg(long, value_name = "DIR")]
+    measure_glass: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -319,6 +367,14 @@ struct CellArgs {
     /// Use no volume calibration.
     #[arg(long, conflicts_with = "calibration")]
     no_calibration: bool,
+    /// The measured glass the report's volume by vision uses (a file from
+    /// `pour calibrate-glass`); default: the container's saved one, if
+    /// any, beside the calibrations. One of another glass is not used.
+    #[arg(long, value_name = "PATH")]
+    glass: Option<std::path::PathBuf>,
+    /// Use no measured glass.
+    #[arg(long, conflicts_with = "glass")]
+    no_glass: bool,
 }
 
 impl CellArgs {
@@ -365,6 +421,11 @@ impl CellArgs {
                 (Some(path), false) => sim_pour::CalibrationChoice::File(path),
                 (None, false) => sim_pour::CalibrationChoice::Saved,
             },
+            glass: match (self.glass, self.no_glass) {
+                (_, true) => sim_pour::CalibrationChoice::Off,
+                (Some(path), false) => sim_pour::CalibrationChoice::File(path),
+                (None, false) => sim_pour::CalibrationChoice::Saved,
+            },
         }
     }
 }
@@ -390,7 +451,63 @@ fn main() -> ExitCode {
         Command::Bench(BenchCommand::Hog) => launch::bench_rt::hog(),
         Command::Experiments(args) => experiments(args),
         Command::Calibrate(args) => calibrate(args),
+        Command::CalibrateGlass(args) => calibrate_glass(args),
     }
+}
+
+fn calibrate_glass(args: CalibrateGlassArgs) -> ExitCode {
+    let json = args.cell.json;
+    let out = match args
+        .out
+        .map_or_else(|| launch::glass::default_path(&args.container), Ok)
+    {
+        Ok(path) => path,
+        Err(e) => {
+            eprintln!("pour: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let targets_pct = match args.targets.map_or_else(
+        || {
+            launch::calibrate_glass::default_targets_pct(
+                &args.container,
+                args.cell.controller_config.as_deref(),
+            )
+        },
+        Ok,
+    ) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("pour: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let protocol = launch::calibrate_glass::Protocol {
+        cell: args.cell.sim_pour(args.drink, args.container, 50.0),
+        targets_pct,
+        readings: args.readings,
+        typed: args.typed,
+        out,
+    };
+    let report = launch::calibrate_glass::run(&protocol, &mut std::io::stdin().lock(), !json);
+    if json {
+        if !print_json(&report) {
+            return ExitCode::FAILURE;
+        }
+    } else if let Some(g) = &report.glass {
+        println!("{}", g.text());
+    }
+    match (&report.error, &report.file) {
+        (Some(e), _) => eprintln!("pour: {e}"),
+        (None, Some(file)) if !json => {
+            println!(
+                "saved to {file}; pour sim uses it for this {}",
+                report.container
+            )
+        }
+        _ => {}
+    }
+    ExitCode::from(report.exit_status())
 }
 
 fn calibrate(args: CalibrateArgs) -> ExitCode {
@@ -452,8 +569,21 @@ fn experiments(args: ExperimentsArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let config = args.controller_config.as_deref();
-    let result = launch::experiments::run(&rows, args.trials, config, |paper, s| {
+    if args.first_seed < launch::experiments::FIRST_SEED {
+        eprintln!(
+            "pour: --first-seed {}: the experiments run on evaluation seeds, {} and up (below are the tuning seeds)",
+            args.first_seed,
+            launch::experiments::FIRST_SEED
+        );
+        return ExitCode::from(2);
+    }
+    let options = launch::experiments::Options {
+        trials: args.trials,
+        first_seed: args.first_seed,
+        controller_config: args.controller_config,
+        glass_dir: args.measure_glass,
+    };
+    let result = launch::experiments::run(&rows, &options, |paper, s| {
         eprintln!(
             "{} {} camera {} {:.0} % seed {}: {} {:.2} % in {:.1} s",
             paper.drink,
@@ -585,6 +715,38 @@ fn sim(args: SimArgs) -> ExitCode {
     }
 }
 
+/// The catalogue with each container that has a measured glass of this
+/// cell (`pour calibrate-glass`) holding what that glass holds: "200 ml"
+/// becomes this glass's level. A `--glass` file is only for its kind.
+fn with_measured_glass(mut catalogue: Catalogue, cell: &SimPour) -> Catalogue {
+    let kinds: Vec<String> = match &cell.glass {
+        sim_pour::CalibrationChoice::Off => Vec::new(),
+        sim_pour::CalibrationChoice::File(path) => match launch::glass::Glass::load(path) {
+            Ok(glass) => vec![glass.container],
+            Err(e) => {
+                eprintln!("pour: the measured glass was not used: {e}");
+                Vec::new()
+            }
+        },
+        sim_pour::CalibrationChoice::Saved => catalogue
+            .containers
+            .iter()
+            .filter(|c| c.present)
+            .map(|c| c.name.clone())
+            .collect(),
+    };
+    for c in catalogue
+        .containers
+        .iter_mut()
+        .filter(|c| kinds.contains(&c.name))
+    {
+        if let Some((glass, _)) = sim_pour::measured_glass(&cell.glass, &c.name, cell.perturb) {
+            *c = c.scaled(glass.volume_factor);
+        }
+    }
+    catalogue
+}
+
 /// `pour "words"`, or the conversation when there are none. Exit 0: done
 /// (or the conversation ended); 1: the pour ended otherwise; 2: no pour
 /// ran (refused, a question left open, a cell that would not start).
@@ -622,6 +784,7 @@ fn words(text: &str, args: WordsArgs) -> ExitCode {
     };
     // The target is the words'; drink and container are placeholders.
     let cell = args.cell.sim_pour(String::new(), args.container, 0.0);
+    let catalogue = with_measured_glass(catalogue, &cell);
     let text = text.trim();
     if text.is_empty() {
         // A terminal: a conversation; a pipe: one request a line, the

@@ -115,6 +115,12 @@ pub struct Summary {
     /// it saw settled after the pour ended as reached was well under the
     /// target (a false read had ended it).
     pub topped_up: bool,
+    /// The final level by vision through this glass as measured (`pour
+    /// calibrate-glass`: the catalogue's curve times its factor), ml;
+    /// `None` without a measured glass of this pour or a level seen.
+    pub predicted_volume_ml_vision_glass: Option<f64>,
+    /// The measured glass's file.
+    pub glass_file: Option<String>,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -156,7 +162,7 @@ impl Summary {
             "outcome            {}\n\
              target             {:.1} % of the {}\n\
              final level        {} by vision, {:.1} % by the scale\n\
-             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt, {} by the calibration at the largest tilt, {} by the can model's outflow with the calibration\n\
+             volume             {:.1} ml by the scale; predicted {} by vision and the container's curve, {} by vision and the measured glass, {:.1} ml by the can model's outflow, {:.1} ml by the cylinder at the largest tilt, {} by the calibration at the largest tilt, {} by the can model's outflow with the calibration\n\
              spill (sim truth)  {:.1} ml over or beside the container, {:.1} ml dribbled down the can\n\
              pour time          {:.1} s (sim), run took {:.1} s wall for {:.1} s sim\n\
              can                {} (max tilt {:.1} deg)\n\
@@ -172,6 +178,14 @@ impl Summary {
             self.volume_ml_scale,
             self.predicted_volume_ml_vision
                 .map_or("(none)".to_string(), |v| format!("{v:.1} ml")),
+            match (self.predicted_volume_ml_vision_glass, &self.glass_file) {
+                (Some(v), _) => format!("{v:.1} ml"),
+                (None, Some(_)) => "(none: no level seen)".to_string(),
+                (None, None) => format!(
+                    "(none: no measured glass, see pour calibrate-glass --container {})",
+                    self.container
+                ),
+            },
             self.predicted_volume_ml_flow,
             self.predicted_volume_ml,
             match (self.predicted_volume_ml_calibrated, &self.calibration_file) {

@@ -71,13 +71,17 @@ pub struct SimPour {
     pub scale_readings: usize,
     /// The volume calibration the report predicts with.
     pub calibration: CalibrationChoice,
+    /// The measured glass (`pour calibrate-glass`) the report's volume by
+    /// vision uses beside the catalogue's curve.
+    pub glass: CalibrationChoice,
 }
 
-/// Which volume calibration (`pour calibrate`) a pour's report uses.
+/// Which volume calibration (`pour calibrate`) or measured glass (`pour
+/// calibrate-glass`) a pour's report uses.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum CalibrationChoice {
-    /// The drink's saved one ([`crate::calibration::default_path`]), if
-    /// there is one.
+    /// The saved one ([`crate::calibration::default_path`] of the drink,
+    /// [`crate::glass::default_path`] of the container), if there is one.
     Saved,
     /// This file; one that cannot be read is said in one line.
     File(std::path::PathBuf),
@@ -704,7 +708,15 @@ fn run_cell(
         calibration_file: None,
         predicted_volume_ml_calibrated_flow: None,
         topped_up: status.topped_up(),
+        predicted_volume_ml_vision_glass: None,
+        glass_file: None,
     };
+    summary.glass_file = measured_glass(&p.glass, &p.container, p.perturb).map(|(glass, path)| {
+        summary.predicted_volume_ml_vision_glass = summary
+            .predicted_volume_ml_vision
+            .map(|v| round(glass.volume_ml(v), 1));
+        path.display().to_string()
+    });
     let calibration = match &p.calibration {
         CalibrationChoice::File(path) => Some(path.clone()),
         CalibrationChoice::Saved => crate::calibration::default_path(&p.drink)
@@ -756,6 +768,40 @@ fn run_cell(
         }
     }
     Ok(summary)
+}
+
+/// The measured glass `choice` names (or `container`'s saved one) and its
+/// file, when it is the glass of a pour into `container` in world
+/// `perturb`; one that cannot be read or is of another glass is said in
+/// one line and costs its figure.
+pub fn measured_glass(
+    choice: &CalibrationChoice,
+    container: &str,
+    perturb: u64,
+) -> Option<(crate::glass::Glass, std::path::PathBuf)> {
+    let path = match choice {
+        CalibrationChoice::File(path) => path.clone(),
+        CalibrationChoice::Saved => crate::glass::default_path(container)
+            .ok()
+            .filter(|path| path.is_file())?,
+        CalibrationChoice::Off => return None,
+    };
+    match crate::glass::Glass::load(&path) {
+        Ok(glass) => match glass.mismatch(container, perturb) {
+            None => Some((glass, path)),
+            Some(why) => {
+                eprintln!(
+                    "pour: the measured glass {} was not used: {why}",
+                    path.display()
+                );
+                None
+            }
+        },
+        Err(e) => {
+            eprintln!("pour: the measured glass was not used: {e}");
+            None
+        }
+    }
 }
 
 /// The live bar on a terminal: the scale's level toward the target.

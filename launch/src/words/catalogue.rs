@@ -111,6 +111,20 @@ impl ContainerInfo {
         Ok(())
     }
 
+    /// The same kind of container holding `factor` times this one's
+    /// volume at every level (a measured glass, [`crate::glass`]).
+    pub fn scaled(&self, factor: f64) -> ContainerInfo {
+        ContainerInfo {
+            capacity_ml: self.capacity_ml * factor,
+            volume_curve: self
+                .volume_curve
+                .iter()
+                .map(|&[level, volume]| [level, volume * factor])
+                .collect(),
+            ..self.clone()
+        }
+    }
+
     /// Volume below `level_pct` of the inner height, ml (clamped to
     /// 0-100 %).
     pub fn volume_ml_at(&self, level_pct: f64) -> f64 {
@@ -341,4 +355,21 @@ fn ask_json<T: serde::de::DeserializeOwned>(
         program: name,
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scaled_container_holds_the_factor_works() {
+        let cup = ContainerInfo::new("cup", true, vec![[0.0, 0.0], [50.0, 150.0], [100.0, 350.0]])
+            .expect("a curve");
+        let measured = cup.scaled(0.9);
+        assert!(measured.check().is_ok());
+        assert!((measured.capacity_ml - 315.0).abs() < 1e-9);
+        assert!((measured.volume_ml_at(50.0) - 135.0).abs() < 1e-9);
+        // The same volume stands higher in the smaller glass.
+        assert!(measured.level_pct_at(150.0) > cup.level_pct_at(150.0));
+    }
 }
