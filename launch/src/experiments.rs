@@ -329,6 +329,7 @@ pub fn run(
     mut each: impl FnMut(&PaperRow, &Summary),
 ) -> Result<Vec<Row>> {
     let mut out = Vec::new();
+    let mut unmeasured: Vec<(&str, &str, u64)> = Vec::new();
     for paper in rows {
         let seeds: Vec<u64> = (0..o.trials as u64).map(|k| o.first_seed + k).collect();
         let mut runs = Vec::new();
@@ -345,14 +346,22 @@ pub fn run(
                 )
             };
             if let Some(dir) = &o.glass_dir {
-                request.glass = match measured_glass(dir, &request) {
-                    Ok(path) => sim_pour::CalibrationChoice::File(path),
-                    Err(e) => {
-                        eprintln!(
-                            "pour experiments: the {} of seed {seed} on camera {} was not measured: {e}",
-                            paper.container, paper.camera
-                        );
-                        sim_pour::CalibrationChoice::Off
+                // A glass that could not be measured is not tried again
+                // for the next row: its trials have no such prediction.
+                let key = (paper.container, paper.camera, seed);
+                request.glass = if unmeasured.contains(&key) {
+                    sim_pour::CalibrationChoice::Off
+                } else {
+                    match measured_glass(dir, &request) {
+                        Ok(path) => sim_pour::CalibrationChoice::File(path),
+                        Err(e) => {
+                            eprintln!(
+                                "pour experiments: the {} of seed {seed} on camera {} was not measured: {e}",
+                                paper.container, paper.camera
+                            );
+                            unmeasured.push(key);
+                            sim_pour::CalibrationChoice::Off
+                        }
                     }
                 };
             }

@@ -176,8 +176,9 @@ struct ExperimentsArgs {
     #[arg(long)]
     controller_config: Option<std::path::PathBuf>,
     /// Measure each trial's glass first (`pour calibrate-glass` through the
-    /// row's camera, water to 40 and 80 %), saved in and reused from DIR;
-    /// the predictor table then has vision+measured glass.
+    /// row's camera, water to its default levels: 40 and 80 % in the cup),
+    /// saved in and reused from DIR; the predictor table then has
+    /// vision+measured glass.
     #[arg(long, value_name = "DIR")]
     measure_glass: Option<std::path::PathBuf>,
 }
