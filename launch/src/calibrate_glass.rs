@@ -203,12 +203,18 @@ pub fn run(p: &Protocol, input: &mut impl BufRead, progress: bool) -> Report {
         // nothing of the glass.
         let seen = step.level_pct_vision.zip(step.nominal_ml);
         let why = if !sim_pour::succeeded(&summary) {
-            Some(
+            let hint = if summary.outcome == "can_empty" {
+                "; one can does not fill this glass that far: ask lower --targets"
+            } else {
+                ""
+            };
+            Some(format!(
+                "{}{hint}",
                 summary
                     .error
                     .clone()
-                    .unwrap_or_else(|| summary.outcome.clone()),
-            )
+                    .unwrap_or_else(|| format!("it ended {}", summary.outcome))
+            ))
         } else if !summary.level_settled {
             Some("the level had not settled".to_string())
         } else if summary.spill_ml > 0.0 {
@@ -223,13 +229,7 @@ pub fn run(p: &Protocol, input: &mut impl BufRead, progress: bool) -> Report {
         };
         if let Some(why) = why {
             report.steps.push(step);
-            return report.failed(
-                "step_failed",
-                format!(
-                    "the pour to {target_pct} % ended {}: {why}",
-                    summary.outcome
-                ),
-            );
+            return report.failed("step_failed", format!("the pour to {target_pct} %: {why}"));
         }
         if let Some(density) = density_g_ml {
             match typed_readings(input, &format!("{target_pct} %"), p.readings, density) {
