@@ -491,7 +491,7 @@ pub fn find_container_near(
     let base_from = (bottom - BASE_SEARCH_ABOVE_SHARE * half_width).max(rim_back + MIN_HEIGHT_PX);
     let base_to = bottom + BASE_SEARCH_BELOW_SHARE * half_width;
     let Some((bottom_back, bottom_front)) =
-        ellipse_crossings(frame, centre, base_from, base_to, false)
+        base_crossings(frame, centre, half_width, base_from, base_to)
             .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
             .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
     else {
@@ -726,12 +726,27 @@ impl<'a, 'p> CentreColumn<'a, 'p> {
     fn peak(&self, (y0, y1): (usize, usize), skip: Option<(usize, usize)>) -> Option<usize> {
         (y0..y1)
             .filter(|&y| skip.is_none_or(|(s, apart)| y.abs_diff(s) >= apart))
-            .map(|y| (y, self.ridge(y)))
-            .filter(|&(y, r)| {
-                r > LINE_MIN_RIDGE_GREY && r >= self.ridge(y - 1) && r >= self.ridge(y + 1)
-            })
+            .filter_map(|y| self.line(y).map(|r| (y, r)))
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(y, _)| y)
+    }
+
+    /// Row `y`'s ridge when a line crosses there: a local peak over
+    /// [`LINE_MIN_RIDGE_GREY`]. `y` must lie in [`Self::rows`].
+    fn line(&self, y: usize) -> Option<f32> {
+        let r = self.ridge(y);
+        (r > LINE_MIN_RIDGE_GREY && r >= self.ridge(y - 1) && r >= self.ridge(y + 1)).then_some(r)
+    }
+
+    /// The `count` strongest local-peak ridges of rows `y0..y1`, strongest
+    /// first.
+    fn peaks(&self, (y0, y1): (usize, usize), count: usize) -> Vec<(usize, f32)> {
+        let mut found: Vec<(usize, f32)> = (y0..y1)
+            .filter_map(|y| self.line(y).map(|r| (y, r)))
+            .collect();
+        found.sort_by(|a, b| b.1.total_cmp(&a.1));
+        found.truncate(count);
+        found
     }
 
     /// Row `y`'s line to sub-pixel precision.
@@ -763,6 +778,118 @@ fn ellipse_crossings(
     let first = column.peak(rows, None)?;
     let second = column.peak(rows, Some((first, MIN_APART_ROWS)))?;
     Some((column.at(first.min(second)), column.at(first.max(second))))
+}
+
+/// The base's two crossings of the centre column: the strongest pair of
+/// dark lines there ([`ellipse_crossings`]), unless the ring does not go on
+/// around the base and another pair's does. A measuring cup's graduations
+/// face the camera: their marks cross the centre column as darker lines
+/// than the base's ring seen through the glass, but end within a few mm of
+/// it, where the ring runs on ([`ring_goes_on`]). A pair whose ring shows
+/// its back and front off the centre is taken before one that shows its
+/// front only; when no pair's ring is seen at all, the strongest pair
+/// stands, as before.
+fn base_crossings(
+    frame: &Rgb8,
+    centre_x: f32,
+    half_width_px: f32,
+    from: f32,
+    to: f32,
+) -> Option<(f32, f32)> {
+    /// The strongest lines tried in pairs.
+    const CANDIDATES: usize = 6;
+    /// The two crossings lie at least this many rows apart, as in
+    /// [`ellipse_crossings`].
+    const MIN_APART_ROWS: usize = 4;
+    let strongest = ellipse_crossings(frame, centre_x, from, to, false)?;
+    let column = CentreColumn::new(frame, centre_x, false);
+    let lines = column.peaks(column.rows(from, to), CANDIDATES);
+    let mut pairs: Vec<((usize, f32), (usize, f32))> = lines
+        .iter()
+        .enumerate()
+        .flat_map(|(k, &a)| lines[k + 1..].iter().map(move |&b| (a, b)))
+        .filter(|(a, b)| a.0.abs_diff(b.0) >= MIN_APART_ROWS)
+        .collect();
+    pairs.sort_by(|p, q| (q.0 .1 + q.1 .1).total_cmp(&(p.0 .1 + p.1 .1)));
+    let pairs: Vec<(f32, f32)> = pairs
+        .into_iter()
+        .map(|(a, b)| (column.at(a.0.min(b.0)), column.at(a.0.max(b.0))))
+        .collect();
+    for seen in [RingSeen::BackAndFront, RingSeen::Front] {
+        let goes_on = |pair: (f32, f32)| ring_goes_on(frame, centre_x, half_width_px, pair, seen);
+        if goes_on(strongest) {
+            return Some(strongest);
+        }
+        if let Some(&pair) = pairs.iter().find(|&&pair| goes_on(pair)) {
+            return Some(pair);
+        }
+    }
+    Some(strongest)
+}
+
+/// What of a base's ring must show off the centre column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RingSeen {
+    BackAndFront,
+    /// The front only: it is seen against the table in front, while the
+    /// back is seen through the glass, often too faintly (camera 2's dark
+    /// table).
+    Front,
+}
+
+/// Whether the ellipse through the centre column's crossings `back` and
+/// `front` goes on half way out to the walls, on both sides: its front
+/// there a dark line under its centre row (and with `BackAndFront` its
+/// back one as far above it), no farther from it than at the centre (an
+/// ellipse narrows toward its ends; by how much depends on how wide the
+/// base is against the walls' span, which a tapered glass makes narrower),
+/// as far on one side as on the other.
+fn ring_goes_on(
+    frame: &Rgb8,
+    centre_x: f32,
+    half_width_px: f32,
+    (back, front): (f32, f32),
+    seen: RingSeen,
+) -> bool {
+    /// Half way to the walls: inside a tapered glass's base, clear of a
+    /// graduation mark's end.
+    const OUT_SHARE: f32 = 0.5;
+    /// There the ring stands at least this share of its centre height from
+    /// its centre row: half way out on a base as narrow as 0.6 of the
+    /// walls' span.
+    const MIN_HEIGHT_SHARE: f32 = 0.55;
+    /// Distances from the centre row agree within this, px: a line's back
+    /// and front on one side, and the two sides.
+    const AGREE_PX: f32 = 3.0;
+    /// Rows searched past the centre's crossings, px.
+    const SLACK_PX: f32 = 2.0;
+    let row = 0.5 * (back + front);
+    let half_minor = 0.5 * (front - back);
+    let dx = OUT_SHARE * half_width_px;
+    let near = MIN_HEIGHT_SHARE * half_minor..=half_minor + SLACK_PX;
+    // The ring's distances from the centre row on one side's column.
+    let distances = |x: f32| -> Vec<f32> {
+        let column = CentreColumn::new(frame, x, false);
+        let (y0, y1) = column.rows(back - SLACK_PX, front + SLACK_PX + 1.0);
+        let lines: Vec<f32> = (y0..y1)
+            .filter(|&y| column.line(y).is_some())
+            .map(|y| column.at(y))
+            .collect();
+        let fronts = lines.iter().map(|&y| y - row).filter(|d| near.contains(d));
+        match seen {
+            RingSeen::Front => fronts.collect(),
+            RingSeen::BackAndFront => fronts
+                .filter(|&d| {
+                    lines
+                        .iter()
+                        .any(|&y| near.contains(&(row - y)) && (row - y - d).abs() <= AGREE_PX)
+                })
+                .collect(),
+        }
+    };
+    let (left, right) = (distances(centre_x - dx), distances(centre_x + dx));
+    left.iter()
+        .any(|a| right.iter().any(|b| (a - b).abs() <= AGREE_PX))
 }
 
 /// The base's crossings of the centre column when one of them is too faint
