@@ -440,11 +440,14 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
     let centre = 0.5 * (walls.left_px + walls.right_px);
     let half_width = 0.5 * (walls.right_px - walls.left_px);
     let top = walls.top_px;
+    // Down to where the front of a rim whose centre lies as far under the
+    // walls' tops as the test below allows can be (camera 2 sees the
+    // walls' lines start above the rim's widest).
     let (back, front) = ellipse_crossings(
         frame,
         centre,
         top - RIM_SEARCH_ABOVE_SHARE * half_width,
-        top + RIM_SEARCH_BELOW_SHARE * half_width,
+        top + RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX,
         true,
     )?;
     let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));

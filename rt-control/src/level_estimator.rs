@@ -84,6 +84,10 @@ const GAIN_MIN_EVIDENCE: f64 = 1000.0;
 /// Less than this has left the model's can, ml: nothing has poured yet, so
 /// the level cannot have risen (a full soda can first pours near 29 deg).
 const NOTHING_POURED_ML: f64 = 0.5;
+/// The rim, a fraction of the height: liquid never stands above it (it
+/// spills), so a jump read there is something else in view, however
+/// clearly seen (a container's geometry found wrong).
+const RIM_LEVEL: f64 = 1.0;
 /// Largest believable gain, level fraction per ml (0.02: a 50 ml glass).
 const GAIN_MAX_PER_ML: f64 = 0.02;
 /// Landing flow above this (ml/s) is a pour under way: the level's rate
@@ -750,8 +754,10 @@ impl LevelEstimator {
         liquid_prior.p = prior_liquid.p;
         let (nu, s) = liquid_prior.innovation(liquid_level);
         // A jump read on a weak edge is no evidence the level is there (the
-        // arm or the can over the glass): it never restarts the levels.
-        let weak_jump = nu > OUTLIER_LEVEL && confidence < self.config.restart_confidence_min;
+        // arm or the can over the glass), nor one above the rim: it never
+        // restarts the levels.
+        let weak_jump = nu > OUTLIER_LEVEL
+            && (confidence < self.config.restart_confidence_min || liquid_level > RIM_LEVEL);
         // Older than the history reaches: nothing to carry the state by
         // exactly, start again, unless on a weak jump above the levels
         // carried roughly.
@@ -1186,6 +1192,21 @@ mod tests {
             }
             assert!(e.now().unwrap().liquid_level < 0.35);
         }
+    }
+
+    /// A jump to above the rim never restarts the levels, however clearly
+    /// seen and however many agree: liquid spills there, it does not stand.
+    #[test]
+    fn level_estimator_never_restarts_above_the_rim_works() {
+        let (mut e, mut t, _) = poured_a_little_at_0_3();
+        for _ in 0..80 {
+            t += FRAME_PERIOD_NS;
+            e.tick(t, 0.0);
+            let verdict = e.frame(t, 1.03, 1.03, 1.0);
+            assert!(!verdict.taken(), "{verdict:?}");
+            assert_ne!(verdict, FrameVerdict::Restarted);
+        }
+        assert!(e.now().unwrap().liquid_level < 0.35);
     }
 
     /// Before the can has poured, high reads never restart the levels,
