@@ -208,20 +208,12 @@ impl Calibration {
 
     /// Reads a saved calibration, checked.
     pub fn load(path: &Path) -> Result<Calibration, CalibrationError> {
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
-            path: shown.clone(),
-            source,
-        })?;
-        let c: Calibration = toml::from_str(&text).map_err(|source| CalibrationError::Parse {
-            path: shown.clone(),
-            source,
-        })?;
+        let c: Calibration = read_toml(path)?;
         let [lo, hi] = c.angle_range_deg;
         let finite = c.coefficients_ml.iter().all(|v| v.is_finite());
         if !(finite && lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(CalibrationError::Invalid {
-                path: shown,
+                path: path.display().to_string(),
                 why: "coefficients or tilt range not finite, or the range is empty".into(),
             });
         }
@@ -230,19 +222,12 @@ impl Calibration {
 
     /// Writes it to `path` (its folder made if need be).
     pub fn save(&self, path: &Path) -> Result<(), CalibrationError> {
-        let io = |source| CalibrationError::Io {
-            path: path.display().to_string(),
-            source,
-        };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
-        let text = format!(
+        write_toml(
+            path,
             "# pour calibrate: the volume a pour delivers against its largest tilt,\n\
-             # f(theta_deg) = c0 + c1 theta + c2 theta^2 + c3 theta^3 ml.\n{}",
-            toml::to_string(self)?
-        );
-        std::fs::write(path, text).map_err(io)
+             # f(theta_deg) = c0 + c1 theta + c2 theta^2 + c3 theta^3 ml.\n",
+            self,
+        )
     }
 
     /// The report for a person: a line per step, then the fit.
@@ -281,6 +266,39 @@ impl Calibration {
 /// else the user's data directory (`~/.local/share/pour/calibration`).
 pub fn default_path(drink: &str) -> Result<PathBuf, CalibrationError> {
     Ok(calibration_dir()?.join(format!("{drink}.toml")))
+}
+
+/// Reads a TOML file saved by [`write_toml`] (a calibration, a measured
+/// glass), errors naming the file.
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(
+    path: &Path,
+) -> Result<T, CalibrationError> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|source| CalibrationError::Parse {
+        path: shown,
+        source,
+    })
+}
+
+/// Writes `value` to `path` as TOML under the comment lines `header`, its
+/// folder made if need be.
+pub(crate) fn write_toml<T: Serialize>(
+    path: &Path,
+    header: &str,
+    value: &T,
+) -> Result<(), CalibrationError> {
+    let io = |source| CalibrationError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    std::fs::write(path, format!("{header}{}", toml::to_string(value)?)).map_err(io)
 }
 
 /// The folder calibrations (and measured glasses) are saved in:

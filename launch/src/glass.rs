@@ -14,7 +14,7 @@
 //! takes in what perception reads high or low on that camera, the same in
 //! the calibration and in the pours after it.
 
-use crate::calibration::{calibration_dir, CalibrationError};
+use crate::calibration::{calibration_dir, read_toml, write_toml, CalibrationError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -183,36 +183,22 @@ impl Glass {
 
     /// Reads a saved glass, checked.
     pub fn load(path: &Path) -> Result<Glass, CalibrationError> {
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
-            path: shown.clone(),
-            source,
+        let g: Glass = read_toml(path)?;
+        check_factor(g.volume_factor).map_err(|why| CalibrationError::Invalid {
+            path: path.display().to_string(),
+            why,
         })?;
-        let g: Glass = toml::from_str(&text).map_err(|source| CalibrationError::Parse {
-            path: shown.clone(),
-            source,
-        })?;
-        check_factor(g.volume_factor)
-            .map_err(|why| CalibrationError::Invalid { path: shown, why })?;
         Ok(g)
     }
 
     /// Writes it to `path` (its folder made if need be).
     pub fn save(&self, path: &Path) -> Result<(), CalibrationError> {
-        let io = |source| CalibrationError::Io {
-            path: path.display().to_string(),
-            source,
-        };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
-        let text = format!(
+        let header = format!(
             "# pour calibrate-glass: this glass holds volume_factor times the\n\
-             # catalogue's {} at every level vision reads.\n{}",
-            self.container,
-            toml::to_string(self)?
+             # catalogue's {} at every level vision reads.\n",
+            self.container
         );
-        std::fs::write(path, text).map_err(io)
+        write_toml(path, &header, self)
     }
 
     /// The report for a person: a line per pour, then the factor.
