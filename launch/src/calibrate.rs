@@ -87,11 +87,17 @@ impl Report {
 
     /// Exit status: 0 saved, 1 a step or the fit failed, 2 nothing ran.
     pub fn exit_status(&self) -> u8 {
-        match self.outcome.as_str() {
-            "done" => 0,
-            "invalid_request" | "start_failed" => 2,
-            _ => 1,
-        }
+        exit_status_of(&self.outcome)
+    }
+}
+
+/// A calibration's exit status by its outcome (`pour calibrate`, `pour
+/// calibrate-glass`): 0 saved, 1 a step or the fit failed, 2 nothing ran.
+pub fn exit_status_of(outcome: &str) -> u8 {
+    match outcome {
+        "done" => 0,
+        "invalid_request" | "start_failed" => 2,
+        _ => 1,
     }
 }
 

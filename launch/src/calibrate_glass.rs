@@ -73,11 +73,7 @@ impl Report {
 
     /// Exit status: 0 saved, 1 a pour or the fit failed, 2 nothing ran.
     pub fn exit_status(&self) -> u8 {
-        match self.outcome.as_str() {
-            "done" => 0,
-            "invalid_request" | "start_failed" => 2,
-            _ => 1,
-        }
+        crate::calibrate::exit_status_of(&self.outcome)
     }
 }
 

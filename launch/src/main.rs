@@ -491,24 +491,40 @@ fn calibrate_glass(args: CalibrateGlassArgs) -> ExitCode {
         out,
     };
     let report = launch::calibrate_glass::run(&protocol, &mut std::io::stdin().lock(), !json);
+    print_saved(
+        json,
+        &report,
+        report.glass.as_ref().map(|g| g.text()),
+        (&report.error, &report.file),
+        &format!("this {}", report.container),
+        report.exit_status(),
+    )
+}
+
+/// A calibration's end (`pour calibrate`, `pour calibrate-glass`): its
+/// JSON object, or its text; then its error, or where it was saved and
+/// what `pour sim` uses it for; the exit status it says.
+fn print_saved(
+    json: bool,
+    report: &impl serde::Serialize,
+    text: Option<String>,
+    (error, file): (&Option<String>, &Option<String>),
+    used_for: &str,
+    status: u8,
+) -> ExitCode {
     if json {
-        if !print_json(&report) {
+        if !print_json(report) {
             return ExitCode::FAILURE;
         }
-    } else if let Some(g) = &report.glass {
-        println!("{}", g.text());
+    } else if let Some(text) = text {
+        println!("{text}");
     }
-    match (&report.error, &report.file) {
+    match (error, file) {
         (Some(e), _) => eprintln!("pour: {e}"),
-        (None, Some(file)) if !json => {
-            println!(
-                "saved to {file}; pour sim uses it for this {}",
-                report.container
-            )
-        }
+        (None, Some(file)) if !json => println!("saved to {file}; pour sim uses it for {used_for}"),
         _ => {}
     }
-    ExitCode::from(report.exit_status())
+    ExitCode::from(status)
 }
 
 fn calibrate(args: CalibrateArgs) -> ExitCode {
@@ -531,21 +547,14 @@ fn calibrate(args: CalibrateArgs) -> ExitCode {
         out,
     };
     let report = launch::calibrate::run(&protocol, &mut std::io::stdin().lock(), !json);
-    if json {
-        if !print_json(&report) {
-            return ExitCode::FAILURE;
-        }
-    } else if let Some(c) = &report.calibration {
-        println!("{}", c.text());
-    }
-    match (&report.error, &report.file) {
-        (Some(e), _) => eprintln!("pour: {e}"),
-        (None, Some(file)) if !json => {
-            println!("saved to {file}; pour sim uses it for {}", report.drink)
-        }
-        _ => {}
-    }
-    ExitCode::from(report.exit_status())
+    print_saved(
+        json,
+        &report,
+        report.calibration.as_ref().map(|c| c.text()),
+        (&report.error, &report.file),
+        &report.drink,
+        report.exit_status(),
+    )
 }
 
 fn experiments(args: ExperimentsArgs) -> ExitCode {
