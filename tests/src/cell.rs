@@ -1,7 +1,8 @@
 //! Running the real `pour` binary (four processes) from tests.
 
+use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 /// Directory of the workspace's binaries for the profile the tests run in
 /// (`target/<profile>/`: the parent of a test's `deps/`, or where a
@@ -77,6 +78,35 @@ pub fn pour_sim(instance: &str, args: &[&str]) -> Output {
         .args(["--json", "--instance", instance])
         .output()
         .expect("running pour")
+}
+
+/// Runs `pour SUBCOMMAND ARGS --json --no-run-folder --instance INSTANCE`
+/// with `stdin` typed in (a calibration's readings) and returns the output.
+pub fn pour_typed(subcommand: &str, instance: &str, args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(bin("pour"))
+        .arg(subcommand)
+        .args(args)
+        .args(["--json", "--no-run-folder", "--instance", instance])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("running pour {subcommand}: {e}"));
+    if let Some(mut input) = child.stdin.take() {
+        input
+            .write_all(stdin.as_bytes())
+            .expect("typing the readings");
+    }
+    child
+        .wait_with_output()
+        .unwrap_or_else(|e| panic!("pour {subcommand}'s output: {e}"))
+}
+
+/// An empty folder of this test process's own, `pour-NAME-PID`.
+pub fn fresh_temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pour-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
 }
 
 /// The JSON summary on stdout.

@@ -1,33 +1,16 @@
 //! `pour calibrate`: the paper's volume calibration through the cell, its
 //! typed readings, its refusals, and its use by `pour sim`.
 
-use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
-use tests::cell::{bin, instance, pour_sim, summary};
+use std::process::Output;
+use tests::cell::{fresh_temp_dir, instance, pour_sim, pour_typed, summary};
 
 fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pour-calibrate-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    fresh_temp_dir(&format!("calibrate-{test}"))
 }
 
 fn calibrate(instance: &str, args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(bin("pour"))
-        .arg("calibrate")
-        .args(args)
-        .args(["--json", "--no-run-folder", "--instance", instance])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("running pour calibrate");
-    if let Some(mut input) = child.stdin.take() {
-        input
-            .write_all(stdin.as_bytes())
-            .expect("typing the readings");
-    }
-    child.wait_with_output().expect("pour calibrate's output")
+    pour_typed("calibrate", instance, args, stdin)
 }
 
 #[test]

@@ -2,35 +2,16 @@
 //! `pour sim` for another pour into the same glass, its refusal of another
 //! glass, typed readings, and bad input.
 
-use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
-use tests::cell::{bin, instance, pour_sim, summary};
+use std::process::{Command, Output};
+use tests::cell::{bin, fresh_temp_dir, instance, pour_sim, pour_typed, summary};
 
 fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pour-glass-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    fresh_temp_dir(&format!("glass-{test}"))
 }
 
 fn calibrate_glass(instance: &str, args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(bin("pour"))
-        .arg("calibrate-glass")
-        .args(args)
-        .args(["--json", "--no-run-folder", "--instance", instance])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("running pour calibrate-glass");
-    if let Some(mut input) = child.stdin.take() {
-        input
-            .write_all(stdin.as_bytes())
-            .expect("typing the readings");
-    }
-    child
-        .wait_with_output()
-        .expect("pour calibrate-glass's output")
+    pour_typed("calibrate-glass", instance, args, stdin)
 }
 
 fn number(v: &serde_json::Value, key: &str) -> f64 {
