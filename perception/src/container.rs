@@ -758,6 +758,10 @@ impl<'a, 'p> CentreColumn<'a, 'p> {
     }
 }
 
+/// An ellipse's two crossings of the centre column lie at least this many
+/// rows apart (one line is one crossing).
+const CROSSINGS_MIN_APART_ROWS: usize = 4;
+
 /// Rows where a thin bright (`bright`) or dark line crosses the centre
 /// column twice between rows `from` and `to`: the two strongest ridges at
 /// least a few rows apart, top first, to sub-pixel precision.
@@ -768,9 +772,6 @@ fn ellipse_crossings(
     to: f32,
     bright: bool,
 ) -> Option<(f32, f32)> {
-    /// The two crossings lie at least this many rows apart (one line is
-    /// one crossing).
-    const MIN_APART_ROWS: usize = 4;
     /// Fewer rows than this to search hold no two crossings.
     const MIN_SPAN_ROWS: usize = 6;
     let column = CentreColumn::new(frame, centre_x, bright);
@@ -779,7 +780,7 @@ fn ellipse_crossings(
         return None;
     }
     let first = column.peak(rows, None)?;
-    let second = column.peak(rows, Some((first, MIN_APART_ROWS)))?;
+    let second = column.peak(rows, Some((first, CROSSINGS_MIN_APART_ROWS)))?;
     Some((column.at(first.min(second)), column.at(first.max(second))))
 }
 
@@ -801,9 +802,6 @@ fn base_crossings(
 ) -> Option<(f32, f32)> {
     /// The strongest lines tried in pairs.
     const CANDIDATES: usize = 6;
-    /// The two crossings lie at least this many rows apart, as in
-    /// [`ellipse_crossings`].
-    const MIN_APART_ROWS: usize = 4;
     let strongest = ellipse_crossings(frame, centre_x, from, to, false)?;
     let column = CentreColumn::new(frame, centre_x, false);
     let lines = column.peaks(column.rows(from, to), CANDIDATES);
@@ -811,7 +809,7 @@ fn base_crossings(
         .iter()
         .enumerate()
         .flat_map(|(k, &a)| lines[k + 1..].iter().map(move |&b| (a, b)))
-        .filter(|(a, b)| a.0.abs_diff(b.0) >= MIN_APART_ROWS)
+        .filter(|(a, b)| a.0.abs_diff(b.0) >= CROSSINGS_MIN_APART_ROWS)
         .collect();
     pairs.sort_by(|p, q| (q.0 .1 + q.1 .1).total_cmp(&(p.0 .1 + p.1 .1)));
     let pairs: Vec<(f32, f32)> = pairs

@@ -48,7 +48,9 @@
 //! frame after a gap longer than the history restarts them higher than
 //! they were carried only on a clear edge too: the arm and the can over
 //! the glass on cameras 2 and 3 read 0.1-0.9 with confidence 0.03-0.30 and
-//! ended pours far short. Such a frame (`FrameVerdict::Unsure`) keeps the
+//! ended pours far short. Nor is a jump above the rim ever believed,
+//! however clear (liquid spills there). Such a frame
+//! (`FrameVerdict::Unsure`) keeps the
 //! deadline alive for `unsure_alive_ms` after the last frame believed,
 //! while the levels run on the model and the tilt holds. A perception
 //! restart
@@ -550,7 +552,7 @@ pub enum FrameVerdict {
     /// perception is alive (nothing is at stake before the can pours).
     BeforeFlow,
     /// A high outlier on a weak edge (confidence under
-    /// `restart_confidence_min`), within `unsure_alive_ms` of the last
+    /// `restart_confidence_min`) or above the rim, within `unsure_alive_ms` of the last
     /// frame taken (or refused before the can poured): not taken and never
     /// believed, but perception answered, so the deadline does not run out
     /// yet; the controller holds the tilt (not `fresh`) and the can pours
@@ -756,13 +758,13 @@ impl LevelEstimator {
         // A jump read on a weak edge is no evidence the level is there (the
         // arm or the can over the glass), nor one above the rim: it never
         // restarts the levels.
-        let weak_jump = nu > OUTLIER_LEVEL
+        let doubtful_jump = nu > OUTLIER_LEVEL
             && (confidence < self.config.restart_confidence_min || liquid_level > RIM_LEVEL);
         // Older than the history reaches: nothing to carry the state by
-        // exactly, start again, unless on a weak jump above the levels
+        // exactly, start again, unless on a doubtful jump above the levels
         // carried roughly.
         if self.oldest_time().is_none_or(|t| last_capture < t) {
-            if weak_jump {
+            if doubtful_jump {
                 return self.unsure(capture_time_ns);
             }
             self.restart_at(capture_time_ns, liquid_level, foam_top_level);
@@ -783,7 +785,7 @@ impl LevelEstimator {
             return FrameVerdict::BeforeFlow;
         }
         if nu > gate {
-            if weak_jump {
+            if doubtful_jump {
                 return self.unsure(capture_time_ns);
             }
             // Agreeing outliers restart the levels: the level really is
@@ -813,7 +815,7 @@ impl LevelEstimator {
         FrameVerdict::Taken
     }
 
-    /// A frame not believed for its weak edge: perception alive while
+    /// A frame not believed (a weak edge, above the rim): perception alive while
     /// such frames have stood in for levels at most `unsure_alive_ms`.
     fn unsure(&self, capture_time_ns: u64) -> FrameVerdict {
         let unsure_ns = capture_time_ns.saturating_sub(self.believed_ns);
