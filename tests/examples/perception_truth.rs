@@ -1,6 +1,6 @@
 //! `cargo run --release -p tests --example perception_truth -- [--seeds A-B]
 //! [--drinks a,b] [--containers a,b] [--cameras 1,2] [--failures DIR]
-//! [--old-world]`:
+//! [--old-world] [--by-level]`:
 //! perception against render truth, per drink x container x camera, on
 //! perturbation seeds A-B (default 1000-1009: evaluation seeds, nothing was
 //! tuned on them; tune on seeds below 1000). Prints BENCHMARKS.md's table:
@@ -9,13 +9,15 @@
 //! goals (1.0, 2.0 and 1.0 %), and every frame past a goal (saved as a PNG
 //! in DIR when given). `--old-world`: the same seeds' camera poses, light
 //! and noise, but the ideal lens and the nominal container (the world
-//! before issue 8), for the figures beside. Cases run on every core but one's worth of threads
+//! before issue 8), for the figures beside. `--by-level`: then a second
+//! table, the mean signed liquid error (read less truth) per level
+//! rendered, with and without a head: perception's bias, not its spread. Cases run on every core but one's worth of threads
 //! (`PERCEPTION_TRUTH_THREADS`, default 2).
 
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use tests::render_truth::{self, percentile, Case, CaseErrors};
+use tests::render_truth::{self, percentile, Case, CaseErrors, LevelRead};
 
 fn list(args: &[String], flag: &str, default: &str) -> Vec<String> {
     let text = args
@@ -57,6 +59,7 @@ fn main() -> Result<(), String> {
         .and_then(|i| args.get(i + 1))
         .map(PathBuf::from);
     let old_world = args.iter().any(|a| a == "--old-world");
+    let by_level = args.iter().any(|a| a == "--by-level");
     let threads: usize = std::env::var("PERCEPTION_TRUTH_THREADS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -106,6 +109,7 @@ fn main() -> Result<(), String> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut all = CaseErrors::default();
+    let mut by_level_rows = Vec::new();
     for (drink, container, camera) in &cells {
         let mut cell = CaseErrors::default();
         for (case, result) in &results {
@@ -122,6 +126,7 @@ fn main() -> Result<(), String> {
             seeds.len(),
             &cell,
         );
+        by_level_rows.push(([container, camera, drink], cell.signed_by_level.clone()));
         all.absorb(&cell);
     }
     print_row(["all", "all", "all"], seeds.len(), &all);
@@ -131,12 +136,48 @@ fn main() -> Result<(), String> {
         render_truth::FOAM_GOAL_PCT,
         render_truth::EMPTY_GOAL_PCT
     );
+    if by_level {
+        print_by_level(&by_level_rows);
+    }
     let mut failures = all.failures;
     failures.sort();
     for line in &failures {
         eprintln!("past a goal: {line}");
     }
     Ok(())
+}
+
+/// The mean signed liquid error per level rendered, with and without a
+/// head, a line per drink x container x camera and level.
+fn print_by_level(rows: &[([&String; 3], Vec<LevelRead>)]) {
+    println!("\n| container | camera | drink | level % | mean read - truth % without foam | frames | mean read - truth % under a head | frames |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for ([container, camera, drink], frames) in rows {
+        let mut levels: Vec<f64> = frames.iter().map(|f| f.level_pct).collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup();
+        for level in levels {
+            let of = |foam: bool| -> Vec<f64> {
+                frames
+                    .iter()
+                    .filter(|f| f.level_pct == level && f.under_head == foam)
+                    .map(|f| f.error_pct)
+                    .collect()
+            };
+            let cell = |v: &[f64]| {
+                if v.is_empty() {
+                    "- | 0".to_string()
+                } else {
+                    format!("{:+.2} | {}", mean(v), v.len())
+                }
+            };
+            println!(
+                "| {container} | {camera} | {drink} | {level:.0} | {} | {} |",
+                cell(&of(false)),
+                cell(&of(true))
+            );
+        }
+    }
 }
 
 /// One line of the table: the row's labels, then its figures.

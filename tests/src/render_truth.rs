@@ -85,6 +85,21 @@ pub struct CaseErrors {
     pub invalid: usize,
     /// Frames past a goal (or invalid), one line each.
     pub failures: Vec<String>,
+    /// Every valid frame's level rendered (% of the height), whether a
+    /// head stood on it, and read less truth (signed, %): perception's
+    /// bias by level, with and without foam.
+    pub signed_by_level: Vec<LevelRead>,
+}
+
+/// One valid frame's liquid read against the level rendered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LevelRead {
+    /// The level rendered, % of the height.
+    pub level_pct: f64,
+    /// A head stood on the liquid.
+    pub under_head: bool,
+    /// Read less truth, % of the height.
+    pub error_pct: f64,
 }
 
 impl CaseErrors {
@@ -98,6 +113,7 @@ impl CaseErrors {
         self.empty_pct.extend(&other.empty_pct);
         self.invalid += other.invalid;
         self.failures.extend(other.failures.iter().cloned());
+        self.signed_by_level.extend(&other.signed_by_level);
     }
 }
 
@@ -219,6 +235,11 @@ pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, 
         let liquid = 100.0 * (f64::from(e.liquid_level) - truth.liquid_level).abs();
         out.liquid_pct.push(liquid);
         let has_foam = truth.foam_top_level > truth.liquid_level + 1e-6;
+        out.signed_by_level.push(LevelRead {
+            level_pct,
+            under_head: has_foam,
+            error_pct: 100.0 * (f64::from(e.liquid_level) - truth.liquid_level),
+        });
         let foam = 100.0 * (f64::from(e.foam_top_level) - truth.foam_top_level).abs();
         if has_foam {
             out.foam_pct.push(foam);
