@@ -92,8 +92,9 @@ pub struct ContainerView {
     pub bottom_half_minor_px: f32,
     /// The background is seen through it.
     pub transparent: bool,
-    /// The shape of a container that widens upward (a bowl); `None` for
-    /// straight walls.
+    /// The container's inner shape (straight, or a bowl's widening), or
+    /// `None` when the rim's width fixed no pitch: then rows map to heights
+    /// on the line through the rim's and the base's ellipses.
     pub profile: Option<Profile>,
 }
 
@@ -112,11 +113,13 @@ impl ContainerView {
     /// from its back (`back = true`: the far side of a horizontal circle)
     /// or its front.
     ///
-    /// The back points of the rim, of the bottom and of a surface lie on one
-    /// vertical line of the wall. Its image is a perspective (not linear)
-    /// map of height, fixed by the camera's pitch; the pitch is the one at
-    /// which rim and bottom ellipses belong to circles of the same radius.
-    /// Without a pitch, rows are taken as linear in height.
+    /// Through the container's inner profile when it was measured
+    /// (`profile.rs`). Else the back points of the rim, of the bottom and of
+    /// a surface are taken on one vertical line of the wall. Its image is a
+    /// perspective (not linear) map of height, fixed by the camera's pitch;
+    /// the pitch is the one at which rim and bottom ellipses belong to
+    /// circles of the same radius. Without a pitch, rows are taken as
+    /// linear in height.
     pub fn fraction_of_edge(&self, edge_px: f32, back: bool, camera: &Intrinsics) -> f32 {
         if let Some(profile) = &self.profile {
             return profile.fraction_of_edge(edge_px, back, camera);
@@ -527,8 +530,13 @@ pub fn find_container_near(
             rim_right_px: rim_right,
             walls_bottom_px: walls.bottom_px,
         };
-        view.profile =
-            Profile::measure(frame, &outline, camera).filter(|p| p.widening() > CURVED_RATIO);
+        view.profile = Profile::measure(frame, &outline, camera).map(|p| {
+            if p.widening() > CURVED_RATIO {
+                p
+            } else {
+                p.straight()
+            }
+        });
     }
     view.transparent = looks_transparent(frame, &view);
     Some(view)

@@ -1,21 +1,27 @@
-//! The inner shape of a container that widens upward (a bowl), and the map
-//! from image rows to heights in it.
+//! The inner shape of a container, and the map from image rows to heights
+//! in it.
 //!
-//! In a cylinder the back points of every horizontal circle lie on one
-//! vertical line, so rows map to heights once the camera's pitch is known
-//! (`ContainerView::fraction_of_edge`). In a bowl they do not: the back of a
-//! surface lies further away the higher it is. So the scene is rebuilt in
-//! the vertical plane through the camera and the container's axis, in units
-//! of the camera's horizontal distance from the axis:
+//! A surface meets the container's *inner* wall, while the rim's highlight
+//! and the base's ring lie on the middle of the glass: a surface's back
+//! edge is seen half a wall nearer the camera's axis than the line through
+//! the rim's back and the base's, and read on that line it reads low by
+//! half the wall times the view's slope (about 0.5 % of a cup's height
+//! from camera 1). In a bowl, moreover, the back of a surface lies further
+//! away the higher it is. So the scene is rebuilt in the vertical plane
+//! through the camera and the container's axis, in units of the camera's
+//! horizontal distance from the axis:
 //!
 //! - the pitch makes the rim's highlight, a circle, as wide in the image as
 //!   it is measured (a closed form for the widest point of a circle's image);
 //! - the rim's and the base's back and front rows then give their radii and
 //!   heights below the camera;
-//! - the silhouette, row by row, gives the radius at heights in between.
+//! - the silhouette, row by row, gives the outer radius at heights in
+//!   between, and at the rim half the wall.
 //!
-//! A surface's back (or front) edge at a row is then the height `z` at
-//! which the ray through that row meets the wall at radius `r(z)`.
+//! A container that does not widen much is taken as straight from the
+//! base's inner radius to the rim's ([`Profile::straight`]). A surface's
+//! back (or front) edge at a row is then the height `z` at which the ray
+//! through that row meets the inner wall at radius `r(z)`.
 
 use crate::container::Intrinsics;
 use crate::root;
@@ -26,7 +32,8 @@ const SAMPLES: usize = 24;
 /// A grey drop over 2 px larger than this is the silhouette's dark edge
 /// (glass at grazing angles sends the background away).
 const SILHOUETTE_DROP_GREY: f32 = 25.0;
-/// Radii at the base and rim differing by more than this ratio make a bowl.
+/// Radii at the base and rim differing by more than this ratio make a bowl
+/// (its silhouette's samples in between are kept); less, a straight wall.
 pub const CURVED_RATIO: f32 = 1.15;
 
 // The pitch from the rim's width.
@@ -101,7 +108,7 @@ pub struct Outline {
     pub walls_bottom_px: f32,
 }
 
-/// A bowl's inner profile as the camera sees it.
+/// A container's inner profile as the camera sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Profile {
     pub pitch_rad: f32,
@@ -277,6 +284,21 @@ impl Profile {
         p[p.len() - 1].1
     }
 
+    /// The same container with straight walls from the base's inner radius
+    /// to the rim's: what a cylinder or a cone is, without the silhouette's
+    /// samples in between (they add only noise there).
+    pub fn straight(&self) -> Profile {
+        let p = &self.radius[..self.samples];
+        let mut radius = [(0.0, 0.0); SAMPLES];
+        radius[0] = p[0];
+        radius[1] = p[p.len() - 1];
+        Profile {
+            radius,
+            samples: 2,
+            ..*self
+        }
+    }
+
     /// Ratio of the rim's radius to the base's.
     pub fn widening(&self) -> f32 {
         let p = &self.radius[..self.samples];
@@ -340,4 +362,58 @@ fn silhouette(frame: &Rgb8, outline: &Outline) -> [Option<(f32, f32)>; SILHOUETT
         *slot = Some((y as f32 + 0.5, 0.5 * (r - l)));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CAMERA: Intrinsics = Intrinsics {
+        focal_px: 615.0,
+        cx_px: 320.0,
+        cy_px: 240.0,
+    };
+    const PITCH_RAD: f32 = 0.6;
+    /// Camera height above the inner bottom and the inner height, in
+    /// horizontal distances from the camera to the axis.
+    const CAMERA_HEIGHT: f32 = 1.2;
+    const HEIGHT: f32 = 0.4;
+
+    /// Row of the back point of a horizontal circle of radius `r` at
+    /// height `z`.
+    fn back_row(r: f32, z: f32) -> f32 {
+        let depression = ((CAMERA_HEIGHT - z) / (1.0 + r)).atan();
+        CAMERA.cy_px + CAMERA.focal_px * (depression - PITCH_RAD).tan()
+    }
+
+    fn profile(radius: &[(f32, f32)]) -> Profile {
+        let mut samples = [(0.0, 0.0); SAMPLES];
+        samples[..radius.len()].copy_from_slice(radius);
+        Profile {
+            pitch_rad: PITCH_RAD,
+            camera_height: CAMERA_HEIGHT,
+            height: HEIGHT,
+            radius: samples,
+            samples: radius.len(),
+        }
+    }
+
+    #[test]
+    fn surface_at_the_inner_wall_reads_its_height_in_a_straight_container() {
+        // A cylinder of inner radius 0.1 whose silhouette's samples in
+        // between came out noisy: the straight profile keeps the ends.
+        let noisy = profile(&[(0.0, 0.1), (0.1, 0.09), (0.3, 0.095), (HEIGHT, 0.1)]);
+        let straight = noisy.straight();
+        for share in [0.1f32, 0.5, 0.9] {
+            let row = back_row(0.1, share * HEIGHT);
+            let read = straight.fraction_of_edge(row, true, &CAMERA);
+            assert!((read - share).abs() < 1e-3, "{share}: read {read}");
+        }
+        // Taken on the middle of a 2 % wall (where the rim's highlight and
+        // the base's ring are drawn), the same edge reads low by about
+        // half the wall times the view's slope.
+        let mid_wall = profile(&[(0.0, 0.102), (HEIGHT, 0.102)]);
+        let read = mid_wall.fraction_of_edge(back_row(0.1, 0.5 * HEIGHT), true, &CAMERA);
+        assert!(read < 0.5 - 2e-3, "mid wall read {read}");
+    }
 }
