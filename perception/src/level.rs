@@ -95,6 +95,14 @@ const FOAM_MIN_CHANGE_SUM: f32 = 2.0 * CLEAR_CHANGE_SUM;
 /// Foam is white or cream (a chroma of at most about 0.45); a tinted drink
 /// seen through the wall (beer, MTN DEW) is far more saturated (0.8-1.1).
 const FOAM_CHROMA_MAX: f32 = 0.7;
+/// Foam in the arm's shadow before a coloured background (camera 2's
+/// wooden table) is as bright as the table, or a little brighter, but
+/// grey: its chroma is at most this (lit or shaded foam reads 0.10-0.18;
+/// the wood 0.6, a tinted drink before it 1.0) ...
+const SHADED_FOAM_CHROMA_MAX: f32 = 0.25;
+/// ... and it took at least this much colour out of what was behind it (the
+/// table's shadow takes none, a clear or tinted drink adds some).
+const FOAM_LOST_CHROMA: f32 = 0.25;
 /// Foam brightens what was behind it by more than this; a clear drink
 /// brightens a dark table by its tint, by about 1.1.
 const FOAM_BRIGHTER_RATIO: f32 = 1.2;
@@ -316,6 +324,9 @@ struct Row {
     ratio: f32,
     /// It looks like foam.
     foam: bool,
+    /// It looks like foam by its grey alone: it took the colour out of a
+    /// coloured background. Foam in a shadow is that, however dark.
+    grey_foam: bool,
     /// Its grey level (median).
     grey: f32,
     /// The light on it over the frame's (the arm's shadow's mean factor
@@ -329,6 +340,7 @@ impl Row {
         change: 0.0,
         ratio: 1.0,
         foam: false,
+        grey_foam: false,
         grey: 0.0,
         light: 1.0,
     };
@@ -340,6 +352,7 @@ struct Rows {
     change: Vec<f32>,
     ratio: Vec<f32>,
     foam: Vec<bool>,
+    grey_foam: Vec<bool>,
     grey: Vec<f32>,
     light: Vec<f32>,
 }
@@ -349,6 +362,7 @@ impl Rows {
         self.change.clear();
         self.ratio.clear();
         self.foam.clear();
+        self.grey_foam.clear();
         self.grey.clear();
         self.light.clear();
     }
@@ -357,6 +371,7 @@ impl Rows {
         self.change.push(row.change);
         self.ratio.push(row.ratio);
         self.foam.push(row.foam);
+        self.grey_foam.push(row.grey_foam);
         self.grey.push(row.grey);
         self.light.push(row.light);
     }
@@ -610,15 +625,21 @@ fn measure_row(
     );
     let grey = median_over(&mut buffers.values, band.map(|x| frame.grey(x, y)));
     // Foam is opaque and bright: brighter than what was behind it, or as
-    // bright but with its own (cream) colour. Liquid darkens or tints.
-    let foam = change > FOAM_MIN_CHANGE_SUM
-        && frame_chroma < FOAM_CHROMA_MAX
-        && (ratio > FOAM_BRIGHTER_RATIO
-            || (ratio > FOAM_AS_BRIGHT_RATIO && chroma_gain > FOAM_OWN_CHROMA));
+    // bright but with its own (cream) colour, or grey before a coloured
+    // background. Liquid darkens or tints.
+    let changed_enough = change > FOAM_MIN_CHANGE_SUM && ratio > FOAM_AS_BRIGHT_RATIO;
+    let grey_foam =
+        changed_enough && frame_chroma < SHADED_FOAM_CHROMA_MAX && chroma_gain < -FOAM_LOST_CHROMA;
+    let foam = grey_foam
+        || (change > FOAM_MIN_CHANGE_SUM
+            && frame_chroma < FOAM_CHROMA_MAX
+            && (ratio > FOAM_BRIGHTER_RATIO
+                || (ratio > FOAM_AS_BRIGHT_RATIO && chroma_gain > FOAM_OWN_CHROMA)));
     Row {
         change,
         ratio,
         foam,
+        grey_foam,
         grey,
         light,
     }
@@ -1055,7 +1076,10 @@ fn foam_block(rows: &Rows, top: usize, y_bottom: usize, rim: RimHighlight) -> Fo
         }
         median(&mut greys[..n])
     };
-    let same_foam = |y: usize| rows.foam[y] && rows.grey[y] >= FOAM_SAME_GREY * foam_grey;
+    // Foam in a shadow is darker than its lit part, but still grey.
+    let same_foam = |y: usize| {
+        rows.foam[y] && (rows.grey[y] >= FOAM_SAME_GREY * foam_grey || rows.grey_foam[y])
+    };
     let mut end = start;
     let mut y = start;
     while y <= y_bottom && y <= end + FOAM_GAP_ROWS {
@@ -1375,6 +1399,39 @@ mod tests {
         let (plain, left, _) = changes(|_, p| [p[0] / 3, p[1] / 5, p[2] / 8]);
         assert!(plain > STRONG_CHANGE_SUM, "{plain}");
         assert_eq!(plain, left);
+    }
+
+    /// The middle row of `f` applied to the wood, as `measure_row` sees it.
+    fn row_of(f: impl Fn(usize, [u8; 3]) -> [u8; 3]) -> Row {
+        let (reference, frame) = rows(f);
+        let (reference, frame) = (reference.repeat(3), frame.repeat(3));
+        let reference = Rgb8::new(W, 3, &reference).unwrap();
+        let frame = Rgb8::new(W, 3, &frame).unwrap();
+        let mut buffers = BandBuffers {
+            stream: vec![false; 50],
+            ..Default::default()
+        };
+        measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
+    }
+
+    /// Foam in the arm's shadow before the wood is no brighter than the
+    /// wood, but grey: foam all the same. Tinted beer and the wood's own
+    /// shadow are not.
+    #[test]
+    fn grey_foam_in_a_shadow_before_wood_is_foam() {
+        // Camera 2's tuning seed 18: the shaded foam reads grey 92 with a
+        // chroma of 0.10 where the wood is 0.63.
+        let shaded = row_of(|x, _| {
+            let t = ((x as f32 * 1.3).sin() * 6.0) as i32;
+            [(122 + t) as u8, (118 + t) as u8, (110 + t) as u8]
+        });
+        assert!(shaded.foam && shaded.grey_foam, "{shaded:?}");
+        let beer = row_of(|_, p| [p[0], (f32::from(p[1]) * 0.7) as u8, p[2] / 4]);
+        assert!(!beer.foam && !beer.grey_foam, "{beer:?}");
+        let wood_in_shadow = row_of(|_, p| scaled(p, 0.5));
+        assert!(!wood_in_shadow.foam && !wood_in_shadow.grey_foam);
+        let lit_foam = row_of(|_, _| [235, 232, 222]);
+        assert!(lit_foam.foam, "{lit_foam:?}");
     }
 
     #[test]
