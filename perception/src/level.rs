@@ -93,8 +93,10 @@ const STRONG_CHANGE_SUM: f32 = 4.0 * CLEAR_CHANGE_SUM;
 /// Foam is opaque: it changes a row by more than a clear change.
 const FOAM_MIN_CHANGE_SUM: f32 = 2.0 * CLEAR_CHANGE_SUM;
 /// Foam is white or cream (a chroma of at most about 0.45); a tinted drink
-/// seen through the wall (beer, MTN DEW) is far more saturated (0.8-1.1).
-const FOAM_CHROMA_MAX: f32 = 0.7;
+/// seen through the wall (beer, MTN DEW) is far more saturated (0.8-1.1),
+/// and a clear one keeps the colour of what is behind it: camera 2's wood
+/// (0.6), which Sprite brightens by about 1.2 (it was taken for foam at 0.7).
+const FOAM_CHROMA_MAX: f32 = 0.5;
 /// Foam in the arm's shadow before a coloured background (camera 2's
 /// wooden table) is as bright as the table, or a little brighter, but
 /// grey: its chroma is at most this (lit or shaded foam reads 0.10-0.18;
@@ -1415,10 +1417,10 @@ mod tests {
     }
 
     /// Foam in the arm's shadow before the wood is no brighter than the
-    /// wood, but grey: foam all the same. Tinted beer and the wood's own
-    /// shadow are not.
+    /// wood, but grey: foam all the same. Tinted beer, a clear drink and the
+    /// wood's own shadow are not.
     #[test]
-    fn grey_foam_in_a_shadow_before_wood_is_foam() {
+    fn foam_before_the_wood_is_told_by_its_grey() {
         // Camera 2's tuning seed 18: the shaded foam reads grey 92 with a
         // chroma of 0.10 where the wood is 0.63.
         let shaded = row_of(|x, _| {
@@ -1432,6 +1434,10 @@ mod tests {
         assert!(!wood_in_shadow.foam && !wood_in_shadow.grey_foam);
         let lit_foam = row_of(|_, _| [235, 232, 222]);
         assert!(lit_foam.foam, "{lit_foam:?}");
+        // Sprite before the wood brightens it by about 1.2 and keeps its
+        // colour: liquid, not foam.
+        let sprite = row_of(|_, p| scaled(p, 1.25));
+        assert!(!sprite.foam, "{sprite:?}");
     }
 
     #[test]
