@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Two `pour experiments` outputs side by side: before -> after.
+
+    python3 scripts/compare_experiments.py BEFORE AFTER
+
+BEFORE and AFTER are the Markdown output of the same `pour experiments`
+command (same --trials and --first-seed) from two builds. The rows of
+Tables I-IV are matched by drink, container, camera and target; the
+predictor table is skipped. Prints one Markdown table: the mean final
+level, |mean final - target|, sigma, the worst trial's error (% of the
+height), trials done and the mean pour time (s), each `before -> after`,
+then how many rows meet issue 12's level goal (|mean final - target| and
+sigma at most 0.5 %) before and after.
+"""
+import sys
+
+GOAL_PCT = 0.5
+
+
+def load(path):
+    rows, header = {}, None
+    for line in open(path):
+        if not line.startswith("|"):
+            header = None if not line.strip() else header
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0] == "drink" and "final" in cells:
+            header = cells
+            continue
+        if header is None or cells[0].startswith("---") or len(cells) != len(header):
+            continue
+        row = dict(zip(header, cells))
+        rows[(row["drink"], row["container"], row["camera"], row["target"])] = row
+    return rows
+
+
+def meets(row):
+    return (abs(float(row["final"]) - float(row["target"])) <= GOAL_PCT
+            and float(row["sigma"]) <= GOAL_PCT)
+
+
+def main():
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
+    before, after = load(sys.argv[1]), load(sys.argv[2])
+    keys = [k for k in before if k in after]
+    if not keys:
+        sys.exit("no row in common: not the same pour experiments command")
+    print("| drink | container | camera | target | final | abs(final - target) | sigma "
+          "| worst error % | done | time s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for key in keys:
+        b, a = before[key], after[key]
+        off = lambda r: f"{abs(float(r['final']) - float(r['target'])):.2f}"
+        cells = [
+            f"{b['final']} → {a['final']}",
+            f"{off(b)} → {off(a)}",
+            f"{b['sigma']} → {a['sigma']}",
+            f"{b['worst error %']} → {a['worst error %']}",
+            f"{b['done']} → {a['done']}",
+            f"{b['time s']} → {a['time s']}",
+        ]
+        print("| " + " | ".join(key) + " | " + " | ".join(cells) + " |")
+    n_b = sum(meets(before[k]) for k in keys)
+    n_a = sum(meets(after[k]) for k in keys)
+    print(f"\nrows meeting |final - target| <= {GOAL_PCT} % and sigma <= {GOAL_PCT} %: "
+          f"{n_b} → {n_a} of {len(keys)}")
+
+
+if __name__ == "__main__":
+    main()
