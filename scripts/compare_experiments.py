@@ -12,7 +12,7 @@ height), trials done and the mean pour time (s), each `before -> after`,
 then how many rows meet issue 12's level goal (|mean final - target| and
 sigma at most 0.5 %) before and after.
 """
-import sys
+from side_by_side import paired
 
 GOAL_PCT = 0.5
 
@@ -40,12 +40,7 @@ def meets(row):
 
 
 def main():
-    if len(sys.argv) != 3:
-        sys.exit(__doc__)
-    before, after = load(sys.argv[1]), load(sys.argv[2])
-    keys = [k for k in before if k in after]
-    if not keys:
-        sys.exit("no row in common: not the same pour experiments command")
+    before, after, keys = paired(load, "pour experiments")
     print("| drink | container | camera | target | final | abs(final - target) | sigma "
           "| worst error % | done | time s |")
     print("|---|---|---|---|---|---|---|---|---|---|")

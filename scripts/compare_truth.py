@@ -11,7 +11,7 @@ Prints one Markdown table: liquid |error| p50 / p95 / max, foam top p95,
 invalid frames and the mean signed error without foam, each as
 `before -> after`, % of the container's height.
 """
-import sys
+from side_by_side import paired
 
 # Columns of perception_truth's table, counted from 0 after the leading |.
 COLUMNS = {
@@ -36,12 +36,7 @@ def load(path):
 
 
 def main():
-    if len(sys.argv) != 3:
-        sys.exit(__doc__)
-    before, after = load(sys.argv[1]), load(sys.argv[2])
-    keys = [k for k in before if k in after]
-    if not keys:
-        sys.exit("no row in common: not the same perception_truth command")
+    before, after, keys = paired(load, "perception_truth")
     print("| container | camera | drink | " + " | ".join(COLUMNS) + " |")
     print("|---|---|---|" + "---|" * len(COLUMNS))
     for key in keys:
