@@ -126,7 +126,7 @@ fn main() -> Result<(), String> {
             seeds.len(),
             &cell,
         );
-        by_level_rows.push(([container, camera, drink], cell.signed_by_level.clone()));
+        by_level_rows.push(([container, camera, drink], cell.liquid_reads.clone()));
         all.absorb(&cell);
     }
     print_row(["all", "all", "all"], seeds.len(), &all);
@@ -182,23 +182,24 @@ fn print_by_level(rows: &[([&String; 3], Vec<LevelRead>)]) {
 
 /// One line of the table: the row's labels, then its figures.
 fn print_row(labels: [&str; 3], seeds: usize, e: &CaseErrors) {
+    let liquid = e.liquid_pct();
     println!(
         "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:+.2} | {:.2} |",
         labels[0],
         labels[1],
         labels[2],
         seeds,
-        e.liquid_pct.len() + e.invalid,
-        percentile(&e.liquid_pct, 0.5),
-        percentile(&e.liquid_pct, 0.95),
-        percentile(&e.liquid_pct, 1.0),
+        liquid.len() + e.invalid,
+        percentile(&liquid, 0.5),
+        percentile(&liquid, 0.95),
+        percentile(&liquid, 1.0),
         percentile(&e.foam_pct, 0.95),
         percentile(&e.foam_pct, 1.0),
         percentile(&e.empty_pct, 0.95),
         percentile(&e.empty_pct, 1.0),
         e.invalid,
         e.failures.len(),
-        mean(&e.liquid_bias_pct),
-        percentile(&e.clear_liquid_pct, 0.95)
+        mean(&e.liquid_bias_pct()),
+        percentile(&e.clear_liquid_pct(), 0.95)
     );
 }

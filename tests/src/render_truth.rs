@@ -67,17 +67,14 @@ pub struct Case {
     pub old_world: bool,
 }
 
-/// What one case gave: |error| per frame, % of the container's height.
+/// What one case gave: errors per frame, % of the container's height.
 #[derive(Debug, Clone, Default)]
 pub struct CaseErrors {
-    pub liquid_pct: Vec<f64>,
-    /// |error| on the frames without foam (where the liquid's own surface
-    /// shows: under a thin head perception reports the head's top for both).
-    pub clear_liquid_pct: Vec<f64>,
-    /// Read less truth (signed), on the frames without foam: perception's
-    /// bias where the liquid's surface itself is seen.
-    pub liquid_bias_pct: Vec<f64>,
-    /// Only frames with foam on the liquid.
+    /// Every valid frame's liquid read: the level rendered, whether a head
+    /// stood on it, and read less truth (signed). The liquid's errors below
+    /// are taken from these.
+    pub liquid_reads: Vec<LevelRead>,
+    /// |foam top error|, only frames with foam on the liquid.
     pub foam_pct: Vec<f64>,
     /// The level read in the empty container (truth 0).
     pub empty_pct: Vec<f64>,
@@ -85,10 +82,6 @@ pub struct CaseErrors {
     pub invalid: usize,
     /// Frames past a goal (or invalid), one line each.
     pub failures: Vec<String>,
-    /// Every valid frame's level rendered (% of the height), whether a
-    /// head stood on it, and read less truth (signed, %): perception's
-    /// bias by level, with and without foam.
-    pub signed_by_level: Vec<LevelRead>,
 }
 
 /// One valid frame's liquid read against the level rendered.
@@ -106,14 +99,36 @@ impl CaseErrors {
     /// Adds `other`'s frames to these (a table row from its cases, the
     /// whole table from its rows).
     pub fn absorb(&mut self, other: &CaseErrors) {
-        self.liquid_pct.extend(&other.liquid_pct);
-        self.clear_liquid_pct.extend(&other.clear_liquid_pct);
-        self.liquid_bias_pct.extend(&other.liquid_bias_pct);
+        self.liquid_reads.extend(&other.liquid_reads);
         self.foam_pct.extend(&other.foam_pct);
         self.empty_pct.extend(&other.empty_pct);
         self.invalid += other.invalid;
         self.failures.extend(other.failures.iter().cloned());
-        self.signed_by_level.extend(&other.signed_by_level);
+    }
+
+    /// |liquid error| of every valid frame.
+    pub fn liquid_pct(&self) -> Vec<f64> {
+        self.liquid_reads
+            .iter()
+            .map(|r| r.error_pct.abs())
+            .collect()
+    }
+
+    /// |liquid error| on the frames without foam (where the liquid's own
+    /// surface shows: under a thin head perception reports the head's top
+    /// for both).
+    pub fn clear_liquid_pct(&self) -> Vec<f64> {
+        self.clear_reads().map(|r| r.error_pct.abs()).collect()
+    }
+
+    /// Read less truth (signed) on the frames without foam: perception's
+    /// bias where the liquid's surface itself is seen.
+    pub fn liquid_bias_pct(&self) -> Vec<f64> {
+        self.clear_reads().map(|r| r.error_pct).collect()
+    }
+
+    fn clear_reads(&self) -> impl Iterator<Item = &LevelRead> {
+        self.liquid_reads.iter().filter(|r| !r.under_head)
     }
 }
 
@@ -232,21 +247,17 @@ pub fn run_case(case: &Case, failures_dir: Option<&Path>) -> Result<CaseErrors, 
                 .push(save(failures_dir, case, &label, &frame, (w, h), &said));
             continue;
         }
-        let liquid = 100.0 * (f64::from(e.liquid_level) - truth.liquid_level).abs();
-        out.liquid_pct.push(liquid);
+        let error_pct = 100.0 * (f64::from(e.liquid_level) - truth.liquid_level);
+        let liquid = error_pct.abs();
         let has_foam = truth.foam_top_level > truth.liquid_level + 1e-6;
-        out.signed_by_level.push(LevelRead {
+        out.liquid_reads.push(LevelRead {
             level_pct,
             under_head: has_foam,
-            error_pct: 100.0 * (f64::from(e.liquid_level) - truth.liquid_level),
+            error_pct,
         });
         let foam = 100.0 * (f64::from(e.foam_top_level) - truth.foam_top_level).abs();
         if has_foam {
             out.foam_pct.push(foam);
-        } else {
-            out.clear_liquid_pct.push(liquid);
-            out.liquid_bias_pct
-                .push(100.0 * (f64::from(e.liquid_level) - truth.liquid_level));
         }
         if liquid > LIQUID_GOAL_PCT || (has_foam && foam > FOAM_GOAL_PCT) {
             out.failures

@@ -21,8 +21,8 @@ fn measuring_cup_base_behind_its_graduations_works() {
         };
         let e = run_case(&case, None).expect("the case renders");
         assert_eq!(e.invalid, 0, "camera {camera}: {:?}", e.failures);
-        assert!(!e.liquid_pct.is_empty(), "camera {camera}: no level read");
-        let worst = e.liquid_pct.iter().copied().fold(0.0, f64::max);
+        assert!(!e.liquid_reads.is_empty(), "camera {camera}: no level read");
+        let worst = e.liquid_pct().into_iter().fold(0.0, f64::max);
         assert!(
             worst < 2.0,
             "camera {camera}: worst level {worst:.2} % off: {:?}",
@@ -47,7 +47,7 @@ fn measuring_cup_rim_under_the_walls_tops_works() {
         };
         let e = run_case(&case, None).expect("the case renders");
         assert_eq!(e.invalid, 0, "seed {seed}: {:?}", e.failures);
-        let worst = e.liquid_pct.iter().copied().fold(0.0, f64::max);
+        let worst = e.liquid_pct().into_iter().fold(0.0, f64::max);
         assert!(
             worst < 3.0,
             "seed {seed}: worst level {worst:.2} % off: {:?}",
