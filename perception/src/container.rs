@@ -780,9 +780,13 @@ fn ellipse_crossings(
     to: f32,
     bright: bool,
 ) -> Option<(f32, f32)> {
+    strongest_crossings(&CentreColumn::new(frame, centre_x, bright), from, to)
+}
+
+/// [`ellipse_crossings`] on a column already made.
+fn strongest_crossings(column: &CentreColumn, from: f32, to: f32) -> Option<(f32, f32)> {
     /// Fewer rows than this to search hold no two crossings.
     const MIN_SPAN_ROWS: usize = 6;
-    let column = CentreColumn::new(frame, centre_x, bright);
     let rows = column.rows(from, to);
     if rows.1 <= rows.0 + MIN_SPAN_ROWS {
         return None;
@@ -810,8 +814,8 @@ fn base_crossings(
 ) -> Option<(f32, f32)> {
     /// The strongest lines tried in pairs.
     const CANDIDATES: usize = 6;
-    let strongest = ellipse_crossings(frame, centre_x, from, to, false)?;
     let column = CentreColumn::new(frame, centre_x, false);
+    let strongest = strongest_crossings(&column, from, to)?;
     let lines = column.peaks(column.rows(from, to), CANDIDATES);
     let mut pairs: Vec<((usize, f32), (usize, f32))> = lines
         .iter()

@@ -101,7 +101,7 @@ const FOAM_CHROMA_MAX: f32 = 0.5;
 /// wooden table) is as bright as the table, or a little brighter, but
 /// grey: its chroma is at most this (lit or shaded foam reads 0.10-0.18;
 /// the wood 0.6, a tinted drink before it 1.0) ...
-const SHADED_FOAM_CHROMA_MAX: f32 = 0.25;
+const GREY_FOAM_CHROMA_MAX: f32 = 0.25;
 /// ... and it took at least this much colour out of what was behind it (the
 /// table's shadow takes none, a clear or tinted drink adds some).
 const FOAM_LOST_CHROMA: f32 = 0.25;
@@ -629,14 +629,16 @@ fn measure_row(
     // Foam is opaque and bright: brighter than what was behind it, or as
     // bright but with its own (cream) colour, or grey before a coloured
     // background. Liquid darkens or tints.
-    let changed_enough = change > FOAM_MIN_CHANGE_SUM && ratio > FOAM_AS_BRIGHT_RATIO;
-    let grey_foam =
-        changed_enough && frame_chroma < SHADED_FOAM_CHROMA_MAX && chroma_gain < -FOAM_LOST_CHROMA;
+    let opaque = change > FOAM_MIN_CHANGE_SUM;
+    let as_bright = ratio > FOAM_AS_BRIGHT_RATIO;
+    let grey_foam = opaque
+        && as_bright
+        && frame_chroma < GREY_FOAM_CHROMA_MAX
+        && chroma_gain < -FOAM_LOST_CHROMA;
     let foam = grey_foam
-        || (change > FOAM_MIN_CHANGE_SUM
+        || (opaque
             && frame_chroma < FOAM_CHROMA_MAX
-            && (ratio > FOAM_BRIGHTER_RATIO
-                || (ratio > FOAM_AS_BRIGHT_RATIO && chroma_gain > FOAM_OWN_CHROMA)));
+            && (ratio > FOAM_BRIGHTER_RATIO || (as_bright && chroma_gain > FOAM_OWN_CHROMA)));
     Row {
         change,
         ratio,
