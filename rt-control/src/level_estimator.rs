@@ -50,12 +50,11 @@
 //! the glass on cameras 2 and 3 read 0.1-0.9 with confidence 0.03-0.30 and
 //! ended pours far short. Nor is a jump above the rim ever believed,
 //! however clear (liquid spills there). Such a frame
-//! (`FrameVerdict::Unsure`) keeps the
-//! deadline alive for `unsure_alive_ms` after the last frame believed,
-//! while the levels run on the model and the tilt holds. A perception
-//! restart
-//! ([`LevelEstimator::clear`]) starts the levels again; the can model keeps
-//! its content (the can does not refill). Anything not finite is refused,
+//! (`FrameVerdict::Unsure`) keeps the deadline alive for `unsure_alive_ms`
+//! after the last frame believed, while the levels run on the model and
+//! the tilt holds. A perception restart ([`LevelEstimator::clear`]) starts
+//! the levels again; the can model keeps its content (the can does not
+//! refill). Anything not finite is refused,
 //! and a state that stops being finite starts again.
 //!
 //! Nothing here allocates: every buffer is a fixed array, the matrices are
@@ -552,11 +551,11 @@ pub enum FrameVerdict {
     /// perception is alive (nothing is at stake before the can pours).
     BeforeFlow,
     /// A high outlier on a weak edge (confidence under
-    /// `restart_confidence_min`) or above the rim, within `unsure_alive_ms` of the last
-    /// frame taken (or refused before the can poured): not taken and never
-    /// believed, but perception answered, so the deadline does not run out
-    /// yet; the controller holds the tilt (not `fresh`) and the can pours
-    /// on as between frames.
+    /// `restart_confidence_min`) or above the rim, within `unsure_alive_ms`
+    /// of the last frame taken (or refused before the can poured): not
+    /// taken and never believed, but perception answered, so the deadline
+    /// does not run out yet; the controller holds the tilt (not `fresh`)
+    /// and the can pours on as between frames.
     Unsure,
 }
 
@@ -815,8 +814,8 @@ impl LevelEstimator {
         FrameVerdict::Taken
     }
 
-    /// A frame not believed (a weak edge, above the rim): perception alive while
-    /// such frames have stood in for levels at most `unsure_alive_ms`.
+    /// A frame not believed (a weak edge, above the rim): perception alive
+    /// while such frames have stood in for levels at most `unsure_alive_ms`.
     fn unsure(&self, capture_time_ns: u64) -> FrameVerdict {
         let unsure_ns = capture_time_ns.saturating_sub(self.believed_ns);
         if unsure_ns <= self.config.unsure_alive_ms * NS_PER_MS {
