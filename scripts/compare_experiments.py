@@ -10,7 +10,9 @@ predictor table is skipped. Prints one Markdown table: the mean final
 level, |mean final - target|, sigma, the worst trial's error (% of the
 height), trials done and the mean pour time (s), each `before -> after`,
 then how many rows meet issue 12's level goal (|mean final - target| and
-sigma at most 0.5 %) before and after.
+sigma at most 0.5 %), the most spill of any trial, the trials that
+overflowed, and the rows whose mean pour time is over the paper's, each
+before and after.
 """
 from side_by_side import paired
 
@@ -56,10 +58,20 @@ def main():
             f"{b['time s']} → {a['time s']}",
         ]
         print("| " + " | ".join(key) + " | " + " | ".join(cells) + " |")
-    n_b = sum(meets(before[k]) for k in keys)
-    n_a = sum(meets(after[k]) for k in keys)
+    def totals(rows):
+        rows = [rows[k] for k in keys]
+        return (
+            sum(meets(r) for r in rows),
+            max(float(r["spill ml (max)"]) for r in rows),
+            sum(int(r["overflow"]) for r in rows),
+            sum(float(r["time s"]) > float(r["paper time s"]) for r in rows),
+        )
+
+    b, a = totals(before), totals(after)
     print(f"\nrows meeting |final - target| <= {GOAL_PCT} % and sigma <= {GOAL_PCT} %: "
-          f"{n_b} → {n_a} of {len(keys)}")
+          f"{b[0]} → {a[0]} of {len(keys)}")
+    print(f"most spill of a trial, ml: {b[1]:.1f} → {a[1]:.1f}; trials overflowed: "
+          f"{b[2]} → {a[2]}; rows slower than the paper: {b[3]} → {a[3]}")
 
 
 if __name__ == "__main__":

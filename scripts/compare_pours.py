@@ -9,8 +9,10 @@ read; the Markdown table is skipped). The lines come container, camera,
 drink, target, seed, in that order; a summary names no camera, so the
 camera of line i is CAMERAS[i // (n / len(CAMERAS))]. Prints a Markdown
 table per camera x drink (done, within 2 % of the target by the scale,
-mean and worst |final - target|, spill), the totals, and every pour whose
-error moved by more than a point.
+mean and worst |final - target|, spill, then the mean signed final -
+target, the mean pour time and the most dribble), the totals (the same
+figures as the table's, over all pours), and every pour whose error moved
+by more than a point.
 """
 import collections
 import json
@@ -34,6 +36,9 @@ def stats(runs):
         statistics.mean(errors),
         max(errors),
         sum(r["spill_ml"] for r in runs),
+        statistics.mean(r["final_level_pct_scale"] - r["target_pct"] for r in runs),
+        statistics.mean(r["pour_time_s"] for r in runs),
+        max(r["dribble_ml"] for r in runs),
     )
 
 
@@ -57,17 +62,21 @@ def main():
 
     gb, ga = groups(before), groups(after)
     print("| camera | drink | pours | done old → new | within 2 % old → new | "
-          "mean abs error % old → new | worst % old → new | spill ml (sum) old → new |")
-    print("|---|---|---|---|---|---|---|---|")
+          "mean abs error % old → new | worst % old → new | spill ml (sum) old → new | "
+          "mean signed error % old → new | mean pour time s old → new | "
+          "most dribble ml old → new |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for key in sorted(gb):
         b, a = stats(gb[key]), stats(ga[key])
         print(f"| {key[0]} | {key[1]} | {len(gb[key])} | {b[0]} → {a[0]} | {b[1]} → {a[1]} | "
-              f"{b[2]:.2f} → {a[2]:.2f} | {b[3]:.2f} → {a[3]:.2f} | {b[4]:.1f} → {a[4]:.1f} |")
+              f"{b[2]:.2f} → {a[2]:.2f} | {b[3]:.2f} → {a[3]:.2f} | {b[4]:.1f} → {a[4]:.1f} | "
+              f"{b[5]:+.2f} → {a[5]:+.2f} | {b[6]:.1f} → {a[6]:.1f} | {b[7]:.1f} → {a[7]:.1f} |")
     for name, runs in (("old", before), ("new", after)):
-        errors = [error(r) for r in runs]
+        done, within, mean, worst, spill, _, _, dribble = stats(runs)
         outcomes = collections.Counter(r["outcome"] for r in runs)
-        print(f"{name} {len(runs)} done {outcomes['done']} within2 {sum(e <= 2 for e in errors)} "
-              f"mean {statistics.mean(errors):.2f} worst {max(errors):.2f} outcomes {dict(outcomes)}")
+        print(f"{name} {len(runs)} done {done} within2 {within} "
+              f"mean {mean:.2f} worst {worst:.2f} outcomes {dict(outcomes)} "
+              f"spill {spill:.1f} most dribble {dribble:.1f}")
     for i, (b, a) in enumerate(zip(before, after)):
         if abs(error(b) - error(a)) > 1:
             print(f"changed {camera_of(i)} {b['drink']} {b['seed']} "
