@@ -499,6 +499,9 @@ pub fn find_container_near(
     let Some((bottom_back, bottom_front)) =
         base_crossings(frame, centre, half_width, base_from, base_to)
             .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
+            .or_else(|| {
+                base_with_faint_crossing(frame, centre, (base_from, base_to), bottom, rim_b)
+            })
             .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
@@ -684,14 +687,21 @@ const LINE_HALF_COLUMNS: usize = 2;
 const LINE_REACH_ROWS: usize = 3;
 /// A line stands out this much from both sides, grey levels.
 const LINE_MIN_RIDGE_GREY: f32 = 6.0;
+/// A faint line, the partner of a line seen: a base's ring before camera
+/// 2's dark wood stands out by 4.0-5.9 (tuning seeds 11-53 of the perturbed
+/// cup); the wood's grain and the noise there stay under 2.5.
+const FAINT_LINE_MIN_RIDGE_GREY: f32 = 3.0;
 
 /// The centre column of a frame as thin bright (`bright`) or dark lines
 /// crossing it are measured: [`ellipse_crossings`], [`strongest_dark_line`].
+#[derive(Clone, Copy)]
 struct CentreColumn<'a, 'p> {
     frame: &'a Rgb8<'p>,
     x0: usize,
     x1: usize,
     bright: bool,
+    /// A line stands out at least this much, grey levels.
+    min_ridge_grey: f32,
 }
 
 impl<'a, 'p> CentreColumn<'a, 'p> {
@@ -702,6 +712,15 @@ impl<'a, 'p> CentreColumn<'a, 'p> {
             x0: xc.saturating_sub(LINE_HALF_COLUMNS),
             x1: (xc + LINE_HALF_COLUMNS).min(frame.width - 1),
             bright,
+            min_ridge_grey: LINE_MIN_RIDGE_GREY,
+        }
+    }
+
+    /// The same column, taking lines down to [`FAINT_LINE_MIN_RIDGE_GREY`].
+    fn faint(self) -> CentreColumn<'a, 'p> {
+        CentreColumn {
+            min_ridge_grey: FAINT_LINE_MIN_RIDGE_GREY,
+            ..self
         }
     }
 
@@ -742,11 +761,11 @@ impl<'a, 'p> CentreColumn<'a, 'p> {
             .map(|(y, _)| y)
     }
 
-    /// Row `y`'s ridge when a line crosses there: a local peak over
-    /// [`LINE_MIN_RIDGE_GREY`]. `y` must lie in [`Self::rows`].
+    /// Row `y`'s ridge when a line crosses there: a local peak over the
+    /// column's least ridge. `y` must lie in [`Self::rows`].
     fn line(&self, y: usize) -> Option<f32> {
         let r = self.ridge(y);
-        (r > LINE_MIN_RIDGE_GREY && r >= self.ridge(y - 1) && r >= self.ridge(y + 1)).then_some(r)
+        (r > self.min_ridge_grey && r >= self.ridge(y - 1) && r >= self.ridge(y + 1)).then_some(r)
     }
 
     /// The `count` strongest local-peak ridges of rows `y0..y1`, strongest
@@ -905,13 +924,46 @@ fn ring_goes_on(
         .any(|a| right.iter().any(|b| (a - b).abs() <= AGREE_PX))
 }
 
+/// The base's half minor axis over the rim's, at most: camera 2 (22 cm up,
+/// 40 cm away) sees the cup's base about 1.7 times as round.
+const BASE_MAX_TO_RIM: f32 = 2.2;
+
+/// The base's crossings of the centre column when one of them is too faint
+/// for a line (its front before camera 2's dark wood): the strongest line
+/// in `search`, and the strongest faint line at least a few rows from it.
+/// `None` unless their ellipse is as round as a base under that rim can be
+/// (as [`base_about_walls_end`]) and its widest row lies above where the
+/// walls end (the glass's bottom is below the inner base).
+fn base_with_faint_crossing(
+    frame: &Rgb8,
+    centre_x: f32,
+    (from, to): (f32, f32),
+    walls_end_px: f32,
+    rim_half_minor_px: f32,
+) -> Option<(f32, f32)> {
+    /// The ellipse's widest row may lie this far under the walls' end, px
+    /// (the walls' end is found to a pixel or two).
+    const BELOW_WALLS_END_PX: f32 = 2.0;
+    let column = CentreColumn::new(frame, centre_x, false);
+    let rows = column.rows(from, to);
+    let seen = column.peak(rows, None)?;
+    let faint = column.faint();
+    let partner = faint.peak(rows, Some((seen, CROSSINGS_MIN_APART_ROWS)))?;
+    let (back, front) = (column.at(seen.min(partner)), column.at(seen.max(partner)));
+    let half_minor = 0.5 * (front - back);
+    let round_enough =
+        (rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor);
+    let above_walls_end = back + half_minor <= walls_end_px + BELOW_WALLS_END_PX;
+    (round_enough && above_walls_end).then_some((back, front))
+}
+
 /// The base's crossings of the centre column when one of them is too faint
 /// to see (its back, seen through the glass against a dark table): a
 /// cylinder's walls end at the base ellipse's widest row (`walls_end_px`),
 /// so the one crossing seen, the strongest dark line in `search`, has its
 /// partner as far on the other side. `None` unless the ellipse is as
 /// round as a base under that rim can be: flatter than the rim's is not,
-/// and more than `MAX_TO_RIM` times as round is a line of the table.
+/// and more than `BASE_MAX_TO_RIM` times as round is a line of the table.
 fn base_about_walls_end(
     frame: &Rgb8,
     centre_x: f32,
@@ -919,12 +971,9 @@ fn base_about_walls_end(
     walls_end_px: f32,
     rim_half_minor_px: f32,
 ) -> Option<(f32, f32)> {
-    /// The base's half minor axis over the rim's, at most: camera 2 (22 cm
-    /// up, 40 cm away) sees the cup's base about 1.7 times as round.
-    const MAX_TO_RIM: f32 = 2.2;
     let seen = strongest_dark_line(frame, centre_x, from, to)?;
     let half_minor = (walls_end_px - seen).abs();
-    if !(rim_half_minor_px..=MAX_TO_RIM * rim_half_minor_px).contains(&half_minor) {
+    if !(rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor) {
         return None;
     }
     Some((walls_end_px - half_minor, walls_end_px + half_minor))

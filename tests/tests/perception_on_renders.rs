@@ -12,6 +12,7 @@
 use perception::{Estimator, Rgb8};
 use sim::container::Container;
 use sim::drink::Drink;
+use sim::perturb::Perturbation;
 use sim::render::{container_look, ArmPose, CameraConfig, ContainerLook, Renderer, Scene, Stream};
 
 /// Perturbation seeds of the camera tried, 0 being nominal.
@@ -275,7 +276,7 @@ fn perception_diagnose_container() {
 }
 
 /// Level rows found against the truth, for `DIAG_CAMERA` (1), `DIAG_SEED`
-/// (0) and `DIAG_DRINK` (coke), `DIAG_FOAM_MM` (0):
+/// (0) and `DIAG_DRINK` (coke), `DIAG_FOAM_MM` (0), `DIAG_PERTURB` (0), `DIAG_RENDER_SEED` (3):
 /// `cargo test -p tests --test perception_on_renders diagnose_levels -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -293,24 +294,24 @@ fn perception_diagnose_levels() {
     camera.pose.look_at_m[1] = p[1] + dx * yaw.sin() + dy * yaw.cos();
     let drink = Drink::load(&var("DIAG_DRINK", "coke")).unwrap();
     let foam_mm: f64 = var("DIAG_FOAM_MM", "0").parse().unwrap();
-    let look = look(&var("DIAG_CONTAINER", "cup"));
+    // DIAG_PERTURB=1: the container drawn from the seed's perturbation,
+    // as render truth has it.
+    let nominal = Container::load(&var("DIAG_CONTAINER", "cup"))
+        .unwrap()
+        .unwrap();
+    let container = if var("DIAG_PERTURB", "0") == "1" {
+        nominal.perturbed(&Perturbation::draw(var("DIAG_SEED", "0").parse().unwrap()))
+    } else {
+        nominal
+    };
+    let look = container_look(&container);
     let height_m = look.container().inner_height_m();
-    let mut renderer = Renderer::new(&camera, Some(&look), 3);
+    // DIAG_RENDER_SEED: the renderer's noise and light (render truth uses
+    // the perturbation seed).
+    let render_seed = var("DIAG_RENDER_SEED", "3").parse().unwrap();
+    let mut renderer = Renderer::new(&camera, Some(&look), render_seed);
     let (w, h) = renderer.size();
-    let mut reference = vec![0u8; renderer.frame_bytes()];
-    let mut sum = vec![0u32; renderer.frame_bytes()];
-    // As the estimator does it: the first four of six empty frames.
-    for seq in 0..6 {
-        renderer.render(&Scene::of_drink(&drink, 0.0, 0.0, None), &mut reference);
-        if seq < 4 {
-            for (s, &p) in sum.iter_mut().zip(&reference) {
-                *s += u32::from(p);
-            }
-        }
-    }
-    for (r, s) in reference.iter_mut().zip(&sum) {
-        *r = ((s + 2) / 4) as u8;
-    }
+    let reference = empty_reference(&mut renderer, &drink);
     let reference = Rgb8::new(w, h, &reference).unwrap();
     let intrinsics = perception::Intrinsics::d435(w, h);
     let view =
@@ -324,6 +325,18 @@ fn perception_diagnose_levels() {
         pose.position_m,
         pose.roll_deg,
         d[0].atan2(d[1]),
+    );
+    let truth = OutlineRows::of(&renderer, &camera, &container);
+    eprintln!(
+        "truth rim {:.1}..{:.1} base {:.1}..{:.1} | view rim {:.1}..{:.1} base {:.1}..{:.1}",
+        truth.rim.0,
+        truth.rim.1,
+        truth.base.0,
+        truth.base.1,
+        view.rim_row_px - view.rim_half_minor_px,
+        view.rim_row_px + view.rim_half_minor_px,
+        view.bottom_row_px - view.bottom_half_minor_px,
+        view.bottom_row_px + view.bottom_half_minor_px,
     );
     let mut frame = vec![0u8; renderer.frame_bytes()];
     let mut scratch = Default::default();
@@ -354,6 +367,81 @@ fn perception_diagnose_levels() {
             renderer.last_gain() / renderer.exposure_at(3),
             view.fraction_of_edge(truth.foam_back_px.1 as f32, true, &intrinsics),
             view.fraction_of_edge(truth.liquid_front_px.1 as f32, false, &intrinsics),
+        );
+    }
+}
+
+/// The empty container's reference, as the estimator makes it: the mean
+/// of the first four of six empty frames.
+fn empty_reference(renderer: &mut Renderer, drink: &Drink) -> Vec<u8> {
+    let mut reference = vec![0u8; renderer.frame_bytes()];
+    let mut sum = vec![0u32; renderer.frame_bytes()];
+    for seq in 0..6 {
+        renderer.render(&Scene::of_drink(drink, 0.0, 0.0, None), &mut reference);
+        if seq < 4 {
+            for (s, &p) in sum.iter_mut().zip(&reference) {
+                *s += u32::from(p);
+            }
+        }
+    }
+    for (r, s) in reference.iter_mut().zip(&sum) {
+        *r = ((s + 2) / 4) as u8;
+    }
+    reference
+}
+
+/// The rim's and the base's back and front rows on the centre column,
+/// mid-wall (where the renderer draws their highlight and ring), px.
+struct OutlineRows {
+    rim: (f64, f64),
+    base: (f64, f64),
+}
+
+impl OutlineRows {
+    fn of(renderer: &Renderer, camera: &CameraConfig, container: &Container) -> OutlineRows {
+        let p = camera.pose.position_m;
+        let n = p[0].hypot(p[1]);
+        let (hx, hy) = (-p[0] / n, -p[1] / n);
+        let half_wall_m = 0.5 * container.wall_thickness_m();
+        let row = |r: f64, z: f64| renderer.project([r * hx, r * hy, z]).unwrap().1;
+        let r_rim = container.rim_radius_m() + half_wall_m;
+        let r_base = container.radius_m_at(0.0) + half_wall_m;
+        let z_rim = container.inner_height_m();
+        OutlineRows {
+            rim: (row(r_rim, z_rim), row(-r_rim, z_rim)),
+            base: (row(r_base, 0.0), row(-r_base, 0.0)),
+        }
+    }
+}
+
+/// Camera 2 sees the base's ring before its dark wood: on these tuning
+/// seeds of the perturbed cup its front stands out by only 4-6 grey levels,
+/// too faint for a line, and the base was once taken about where the walls
+/// end (4-21 px too low a front). Found within a pixel of the truth.
+#[test]
+fn base_before_dark_wood_is_found_works() {
+    let drink = Drink::load("water").unwrap();
+    let nominal = Container::load("cup").unwrap().unwrap();
+    for seed in [11, 14, 17, 22, 43, 48, 51] {
+        let camera = CameraConfig::load("2").unwrap().perturbed(seed);
+        let container = nominal.perturbed(&Perturbation::draw(seed));
+        let look = container_look(&container);
+        let mut renderer = Renderer::new(&camera, Some(&look), seed);
+        let (w, h) = renderer.size();
+        let reference = empty_reference(&mut renderer, &drink);
+        let reference = Rgb8::new(w, h, &reference).unwrap();
+        let intrinsics = perception::Intrinsics::d435(w, h);
+        let view = perception::find_container(&reference, &intrinsics, &mut Default::default())
+            .expect("a container");
+        let truth = OutlineRows::of(&renderer, &camera, &container);
+        let found = (
+            f64::from(view.bottom_row_px - view.bottom_half_minor_px),
+            f64::from(view.bottom_row_px + view.bottom_half_minor_px),
+        );
+        assert!(
+            (found.0 - truth.base.0).abs() < 1.0 && (found.1 - truth.base.1).abs() < 1.0,
+            "seed {seed}: base {found:?}, truth {:?}",
+            truth.base
         );
     }
 }
