@@ -98,13 +98,18 @@ const FOAM_MIN_CHANGE_SUM: f32 = 2.0 * CLEAR_CHANGE_SUM;
 /// (0.6), which Sprite brightens by about 1.2 (it was taken for foam at 0.7).
 const FOAM_CHROMA_MAX: f32 = 0.5;
 /// Foam in the arm's shadow before a coloured background (camera 2's
-/// wooden table) is as bright as the table, or a little brighter, but
-/// grey: its chroma is at most this (lit or shaded foam reads 0.10-0.18;
-/// the wood 0.6, a tinted drink before it 1.0) ...
-const GREY_FOAM_CHROMA_MAX: f32 = 0.25;
-/// ... and it took at least this much colour out of what was behind it (the
-/// table's shadow takes none, a clear or tinted drink adds some).
-const FOAM_LOST_CHROMA: f32 = 0.25;
+/// wooden table) may be as dark as the table or darker, but it is still
+/// cream or grey (chroma under `FOAM_CHROMA_MAX`: a beer head reads
+/// 0.10-0.18, a coke head 0.41, the wood 0.6, a tinted drink before it
+/// 1.0, coke itself 1.2) and took at least this much colour out of what
+/// was behind it (the table's shadow takes none, a clear or tinted drink
+/// adds some; a coke head before the wood takes 0.22) ...
+const FOAM_LOST_CHROMA: f32 = 0.15;
+/// ... and it is brighter than this over what was behind it: a full shadow
+/// leaves 0.3-0.7 of the light, and foam is 1.4-2.1 times as bright as the
+/// wood when lit (camera 2's tuning seed 18: a coke head in the shadow at
+/// 0.78-0.96); coke before the wood reads 0.16-0.4.
+const SHADED_FOAM_MIN_RATIO: f32 = 0.35;
 /// Foam brightens what was behind it by more than this; a clear drink
 /// brightens a dark table by its tint, by about 1.1.
 const FOAM_BRIGHTER_RATIO: f32 = 1.2;
@@ -632,8 +637,8 @@ fn measure_row(
     let opaque = change > FOAM_MIN_CHANGE_SUM;
     let as_bright = ratio > FOAM_AS_BRIGHT_RATIO;
     let grey_foam = opaque
-        && as_bright
-        && frame_chroma < GREY_FOAM_CHROMA_MAX
+        && ratio > SHADED_FOAM_MIN_RATIO
+        && frame_chroma < FOAM_CHROMA_MAX
         && chroma_gain < -FOAM_LOST_CHROMA;
     let foam = grey_foam
         || (opaque
@@ -1419,17 +1424,28 @@ mod tests {
     }
 
     /// Foam in the arm's shadow before the wood is no brighter than the
-    /// wood, but grey: foam all the same. Tinted beer, a clear drink and the
-    /// wood's own shadow are not.
+    /// wood, or darker, but grey or cream: foam all the same. Tinted beer,
+    /// coke, a clear drink and the wood's own shadow are not.
     #[test]
     fn foam_before_the_wood_is_told_by_its_grey() {
-        // Camera 2's tuning seed 18: the shaded foam reads grey 92 with a
-        // chroma of 0.10 where the wood is 0.63.
+        // Camera 2's tuning seed 18: the shaded beer head reads grey 92 with
+        // a chroma of 0.10 where the wood is 0.63 ...
         let shaded = row_of(|x, _| {
             let t = ((x as f32 * 1.3).sin() * 6.0) as i32;
             [(122 + t) as u8, (118 + t) as u8, (110 + t) as u8]
         });
         assert!(shaded.foam && shaded.grey_foam, "{shaded:?}");
+        // ... and a coke head, cream, at 0.8 of the wood's grey.
+        let shaded_cream = row_of(|x, _| {
+            let t = ((x as f32 * 1.3).sin() * 6.0) as i32;
+            [(108 + t) as u8, (90 + t) as u8, (71 + t) as u8]
+        });
+        assert!(
+            shaded_cream.foam && shaded_cream.grey_foam,
+            "{shaded_cream:?}"
+        );
+        let coke = row_of(|_, p| [p[0] / 5, p[1] / 7, p[2] / 10]);
+        assert!(!coke.foam && !coke.grey_foam, "{coke:?}");
         let beer = row_of(|_, p| [p[0], (f32::from(p[1]) * 0.7) as u8, p[2] / 4]);
         assert!(!beer.foam && !beer.grey_foam, "{beer:?}");
         let wood_in_shadow = row_of(|_, p| scaled(p, 0.5));
