@@ -113,8 +113,10 @@ const SHADED_FOAM_MIN_RATIO: f32 = 0.35;
 /// Foam brightens what was behind it by more than this; a clear drink
 /// brightens a dark table by its tint, by about 1.1.
 const FOAM_BRIGHTER_RATIO: f32 = 1.2;
-/// Or it is about as bright as what was behind it (above this) ...
-const FOAM_AS_BRIGHT_RATIO: f32 = 0.9;
+/// Or it is about as bright as what was behind it (above this: a cream
+/// head before camera 3's white wall reads 0.89-0.98, and at 0.9 half its
+/// rows failed, tuning seed 21) ...
+const FOAM_AS_BRIGHT_RATIO: f32 = 0.85;
 /// ... with its own colour: a chroma this much above the reference's
 /// (cream before a white wall).
 const FOAM_OWN_CHROMA: f32 = 0.1;
@@ -1421,6 +1423,35 @@ mod tests {
             ..Default::default()
         };
         measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
+    }
+
+    /// A coke head before camera 3's white wall is cream and a little
+    /// darker than the wall (0.89-0.98 of its grey, tuning seed 21): foam.
+    /// Coke under it is not.
+    #[test]
+    fn cream_foam_a_little_darker_than_the_wall_is_foam() {
+        let wall: Vec<u8> = (0..W)
+            .flat_map(|x| {
+                let t = ((x as f32 * 0.7).sin() * 4.0) as i32;
+                [(188 + t) as u8, (187 + t) as u8, (184 + t) as u8]
+            })
+            .collect();
+        let row_before_wall = |rgb: [u8; 3]| {
+            let frame = rgb.repeat(W);
+            let (reference, frame) = (wall.repeat(3), frame.repeat(3));
+            let reference = Rgb8::new(W, 3, &reference).unwrap();
+            let frame = Rgb8::new(W, 3, &frame).unwrap();
+            let mut buffers = BandBuffers {
+                stream: vec![false; 50],
+                ..Default::default()
+            };
+            measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
+        };
+        // 0.88 of the wall's grey, chroma 0.41.
+        let head = row_before_wall([196, 166, 128]);
+        assert!(head.foam, "{head:?}");
+        let coke = row_before_wall([60, 28, 12]);
+        assert!(!coke.foam, "{coke:?}");
     }
 
     /// Foam in the arm's shadow before the wood is no brighter than the
