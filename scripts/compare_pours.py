@@ -5,9 +5,10 @@
 
 BEFORE and AFTER are the output of the same `pour bench pours ... --each
 --camera CAMERAS` run from two builds (the JSON lines starting `{` are
-read; the Markdown table is skipped). The lines come container, camera,
-drink, target, seed, in that order; a summary names no camera, so the
-camera of line i is CAMERAS[i // (n / len(CAMERAS))]. Prints a Markdown
+read; the Markdown table is skipped). A summary names its `camera`
+(since session 13); an older one does not, and as the lines come
+container, camera, drink, target, seed, in that order, the camera of its
+line i is CAMERAS[i // (n / len(CAMERAS))]. Prints a Markdown
 table per camera x drink (done, within 2 % of the target by the scale,
 mean and worst |final - target|, spill, then the mean signed final -
 target, the mean pour time and the most dribble), the totals (the same
@@ -51,13 +52,13 @@ def main():
         sys.exit(f"{len(before)} and {len(after)} pours for {len(cameras)} cameras: not the same run")
     per_camera = len(before) // len(cameras)
 
-    def camera_of(i):
-        return cameras[i // per_camera]
+    def camera_of(i, run):
+        return run.get("camera", cameras[i // per_camera])
 
     def groups(runs):
         g = collections.defaultdict(list)
         for i, r in enumerate(runs):
-            g[(camera_of(i), r["drink"])].append(r)
+            g[(camera_of(i, r), r["drink"])].append(r)
         return g
 
     gb, ga = groups(before), groups(after)
@@ -79,7 +80,7 @@ def main():
               f"spill {spill:.1f} most dribble {dribble:.1f}")
     for i, (b, a) in enumerate(zip(before, after)):
         if abs(error(b) - error(a)) > 1:
-            print(f"changed {camera_of(i)} {b['drink']} {b['seed']} "
+            print(f"changed {camera_of(i, a)} {b['drink']} {b['seed']} "
                   f"{b['final_level_pct_scale']:.2f} -> {a['final_level_pct_scale']:.2f} "
                   f"{b['outcome']} -> {a['outcome']}")
 

@@ -121,6 +121,9 @@ pub struct Summary {
     pub predicted_volume_ml_vision_glass: Option<f64>,
     /// The measured glass's file.
     pub glass_file: Option<String>,
+    /// The camera placement that watched the pour (a name from the camera
+    /// data files, `pour sim --list`).
+    pub camera: String,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -137,6 +140,8 @@ pub struct FailedRun {
     /// The one line the operator got.
     pub error: String,
     pub fault: String,
+    /// The camera placement asked for.
+    pub camera: String,
 }
 
 impl Summary {

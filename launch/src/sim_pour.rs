@@ -115,6 +115,7 @@ impl Failure {
             outcome: self.outcome.to_string(),
             error: line,
             fault: "none".to_string(),
+            camera: request.camera.clone(),
         }
     }
 }
@@ -710,6 +711,7 @@ fn run_cell(
         topped_up: status.topped_up(),
         predicted_volume_ml_vision_glass: None,
         glass_file: None,
+        camera: p.camera.clone(),
     };
     summary.glass_file = measured_glass(&p.glass, &p.container, p.perturb).map(|(glass, path)| {
         summary.predicted_volume_ml_vision_glass = summary

@@ -34,6 +34,7 @@ fn unknown_drink_json_object_fails() {
     let s = summary(&output);
     assert_eq!(s["outcome"], "invalid_request", "{s}");
     assert_eq!(s["drink"], "lemonade", "{s}");
+    assert_eq!(s["camera"], "1", "{s}");
     let err = String::from_utf8_lossy(&output.stderr);
     assert_eq!(
         s["error"].as_str(),

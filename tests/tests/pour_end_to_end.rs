@@ -36,6 +36,7 @@ fn pour_in_works(drink: &str, container: &str, target: u32, perturb: u32) {
             .unwrap_or_else(|| panic!("{k} missing in {s}"))
     };
     assert_eq!(s["outcome"], "done", "{s}");
+    assert_eq!(s["camera"], "1", "{s}");
     assert!(output.status.success(), "exit {:?}: {s}", output.status);
     let error = (f("final_level_pct_scale") - f64::from(target)).abs();
     assert!(
