@@ -230,8 +230,13 @@ const SHARP_EDGE_MAX_ABOVE_ROWS: f32 = 1.5;
 // The foam block below the top.
 
 /// The foam's first row is looked for among this many rows from the top
-/// (the first rows may be the ramp at the foam's edge).
+/// (the first rows may be the ramp at the foam's edge) ...
 const FOAM_START_ROWS: usize = 5;
+/// ... not counting rows of the arm's shadow over the table behind the
+/// glass, their light under this (0.77-0.87 above a head, camera 2, tuning
+/// seed 128: they started the contents a few rows above it); a liquid's
+/// back edge ramping in is at times taken for a shadow of 0.96-0.98.
+const SHADOW_OVER_BACKGROUND_LIGHT: f32 = 0.9;
 /// Thin lines in the reference (the rim's highlight) break the foam's
 /// rows for a row or two: gaps up to this are bridged.
 const FOAM_GAP_ROWS: usize = 3;
@@ -1067,7 +1072,7 @@ fn foam_block(rows: &Rows, top: usize, y_bottom: usize, rim: RimHighlight) -> Fo
     // Rows on the rim's highlight (foam near the rim) are not counted among
     // the first rows.
     let start = (top..y_bottom)
-        .filter(|&y| !rim.covers(y))
+        .filter(|&y| !rim.covers(y) && !shadow_over_background(rows, y))
         .take(FOAM_START_ROWS)
         .find(|&y| rows.foam[y])
         .unwrap_or(top);
@@ -1100,6 +1105,15 @@ fn foam_block(rows: &Rows, top: usize, y_bottom: usize, rim: RimHighlight) -> Fo
         y += 1;
     }
     FoamBlock { start, end }
+}
+
+/// Row `y` is the arm's shadow over what is behind the glass, not contents:
+/// its light is under the frame's, and what change is left once the shadow
+/// is taken out is weak and not foam.
+fn shadow_over_background(rows: &Rows, y: usize) -> bool {
+    rows.light[y] < SHADOW_OVER_BACKGROUND_LIGHT
+        && !rows.foam[y]
+        && rows.change[y] < FOAM_MIN_CHANGE_SUM
 }
 
 /// Which of the cases of [`Seen`] the rows show.
@@ -1423,6 +1437,50 @@ mod tests {
             ..Default::default()
         };
         measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
+    }
+
+    /// The arm's shadow over the table behind the glass, a few rows above a
+    /// head (camera 2, tuning seed 128): the contents start in the shadow,
+    /// and the head's first row lies past the rows the foam is looked for
+    /// in. The shadow's rows are not counted: the block is the head's.
+    #[test]
+    fn shadow_above_a_head_does_not_hide_it() {
+        let mut rows = Rows::default();
+        let shadow = Row {
+            change: 21.0,
+            ratio: 0.91,
+            light: 0.85,
+            ..Row::UNCHANGED
+        };
+        let foam = Row {
+            change: 150.0,
+            ratio: 1.7,
+            foam: true,
+            grey: 130.0,
+            ..Row::UNCHANGED
+        };
+        let coke = Row {
+            change: 200.0,
+            ratio: 0.2,
+            grey: 15.0,
+            ..Row::UNCHANGED
+        };
+        for y in 0..60 {
+            rows.push(match y {
+                0..10 => Row::UNCHANGED,
+                10..16 => shadow,
+                16..40 => foam,
+                _ => coke,
+            });
+        }
+        let rim = RimHighlight { front_px: 2.0 };
+        let block = foam_block(&rows, 10, 59, rim);
+        assert_eq!((block.start, block.end), (16, 40));
+        // A faint shadow (0.96-0.98) is a liquid's edge as often: counted.
+        for y in 10..16 {
+            rows.light[y] = 0.97;
+        }
+        assert_eq!(foam_block(&rows, 10, 59, rim).rows(), 0);
     }
 
     /// A coke head before camera 3's white wall is cream and a little
