@@ -324,7 +324,9 @@ mod tests {
     }
 
     /// The folder gone mid-recording: the writer's error comes back from a
-    /// later `write` or from `finish`, never swallowed.
+    /// later `write` or from `finish`, never swallowed. Whether the estimates'
+    /// file or a frame's PNG fails first depends on where the writer thread
+    /// is when the folder goes (it once failed under load on a PNG).
     #[test]
     fn recorder_write_error_reported_fails() {
         let dir = scratch_dir("gone");
@@ -339,6 +341,12 @@ mod tests {
             }
         }
         let error = error.or_else(|| recorder.finish().err());
-        assert!(matches!(error, Some(RecordError::Io { .. })), "{error:?}");
+        assert!(
+            matches!(
+                error,
+                Some(RecordError::Io { .. } | RecordError::Png { .. })
+            ),
+            "{error:?}"
+        );
     }
 }
