@@ -951,10 +951,15 @@ fn base_with_faint_crossing(
     let partner = faint.peak(rows, Some((seen, CROSSINGS_MIN_APART_ROWS)))?;
     let (back, front) = (column.at(seen.min(partner)), column.at(seen.max(partner)));
     let half_minor = 0.5 * (front - back);
-    let round_enough =
-        (rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor);
     let above_walls_end = back + half_minor <= walls_end_px + BELOW_WALLS_END_PX;
-    (round_enough && above_walls_end).then_some((back, front))
+    (round_as_a_base(half_minor, rim_half_minor_px) && above_walls_end).then_some((back, front))
+}
+
+/// A base ellipse of `half_minor_px` under a rim of `rim_half_minor_px`
+/// is as round as a base can be: flatter than the rim's is not, and more
+/// than `BASE_MAX_TO_RIM` times as round is a line of the table.
+fn round_as_a_base(half_minor_px: f32, rim_half_minor_px: f32) -> bool {
+    (rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor_px)
 }
 
 /// The base's crossings of the centre column when one of them is too faint
@@ -962,8 +967,7 @@ fn base_with_faint_crossing(
 /// cylinder's walls end at the base ellipse's widest row (`walls_end_px`),
 /// so the one crossing seen, the strongest dark line in `search`, has its
 /// partner as far on the other side. `None` unless the ellipse is as
-/// round as a base under that rim can be: flatter than the rim's is not,
-/// and more than `BASE_MAX_TO_RIM` times as round is a line of the table.
+/// round as a base under that rim can be ([`round_as_a_base`]).
 fn base_about_walls_end(
     frame: &Rgb8,
     centre_x: f32,
@@ -973,7 +977,7 @@ fn base_about_walls_end(
 ) -> Option<(f32, f32)> {
     let seen = strongest_dark_line(frame, centre_x, from, to)?;
     let half_minor = (walls_end_px - seen).abs();
-    if !(rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor) {
+    if !round_as_a_base(half_minor, rim_half_minor_px) {
         return None;
     }
     Some((walls_end_px - half_minor, walls_end_px + half_minor))

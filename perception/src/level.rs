@@ -1429,6 +1429,12 @@ mod tests {
     /// The middle row of `f` applied to the wood, as `measure_row` sees it.
     fn row_of(f: impl Fn(usize, [u8; 3]) -> [u8; 3]) -> Row {
         let (reference, frame) = rows(f);
+        row_against(&reference, &frame)
+    }
+
+    /// One row of `frame` against one of `reference` (RGB, `W` wide),
+    /// three rows high, as `measure_row` sees the middle one.
+    fn row_against(reference: &[u8], frame: &[u8]) -> Row {
         let (reference, frame) = (reference.repeat(3), frame.repeat(3));
         let reference = Rgb8::new(W, 3, &reference).unwrap();
         let frame = Rgb8::new(W, 3, &frame).unwrap();
@@ -1494,17 +1500,7 @@ mod tests {
                 [(188 + t) as u8, (187 + t) as u8, (184 + t) as u8]
             })
             .collect();
-        let row_before_wall = |rgb: [u8; 3]| {
-            let frame = rgb.repeat(W);
-            let (reference, frame) = (wall.repeat(3), frame.repeat(3));
-            let reference = Rgb8::new(W, 3, &reference).unwrap();
-            let frame = Rgb8::new(W, 3, &frame).unwrap();
-            let mut buffers = BandBuffers {
-                stream: vec![false; 50],
-                ..Default::default()
-            };
-            measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
-        };
+        let row_before_wall = |rgb: [u8; 3]| row_against(&wall, &rgb.repeat(W));
         // 0.88 of the wall's grey, chroma 0.41.
         let head = row_before_wall([196, 166, 128]);
         assert!(head.foam, "{head:?}");
