@@ -930,10 +930,10 @@ const BASE_MAX_TO_RIM: f32 = 2.2;
 
 /// The base's crossings of the centre column when one of them is too faint
 /// for a line (its front before camera 2's dark wood): the strongest line
-/// in `search`, and the strongest faint line at least a few rows from it.
-/// `None` unless their ellipse is as round as a base under that rim can be
-/// (as [`base_about_walls_end`]) and its widest row lies above where the
-/// walls end (the glass's bottom is below the inner base).
+/// between `from` and `to`, and the strongest faint line at least a few
+/// rows from it. `None` unless their ellipse is as round as a base under
+/// that rim can be ([`round_as_a_base`]) and its widest row lies above
+/// where the walls end (the glass's bottom is below the inner base).
 fn base_with_faint_crossing(
     frame: &Rgb8,
     centre_x: f32,
