@@ -499,10 +499,7 @@ pub fn find_container_near(
     let Some((bottom_back, bottom_front)) =
         base_crossings(frame, centre, half_width, base_from, base_to)
             .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
-            .or_else(|| {
-                base_with_faint_crossing(frame, centre, (base_from, base_to), bottom, rim_b)
-            })
-            .or_else(|| base_about_walls_end(frame, centre, (base_from, base_to), bottom, rim_b))
+            .or_else(|| base_from_one_line(frame, centre, (base_from, base_to), bottom, rim_b))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
     };
@@ -928,13 +925,20 @@ fn ring_goes_on(
 /// 40 cm away) sees the cup's base about 1.7 times as round.
 const BASE_MAX_TO_RIM: f32 = 2.2;
 
-/// The base's crossings of the centre column when one of them is too faint
-/// for a line (its front before camera 2's dark wood): the strongest line
-/// between `from` and `to`, and the strongest faint line at least a few
-/// rows from it. `None` unless their ellipse is as round as a base under
-/// that rim can be ([`round_as_a_base`]) and its widest row lies above
-/// where the walls end (the glass's bottom is below the inner base).
-fn base_with_faint_crossing(
+/// The base's crossings of the centre column when only one of them is a
+/// line, the strongest dark line between `from` and `to`:
+/// - its partner too faint for a line (the ring's front before camera 2's
+///   dark wood): the strongest faint line at least a few rows from it,
+///   when their ellipse lies above where the walls end (the glass's bottom
+///   is below the inner base);
+/// - else its partner not seen at all (the back, seen through the glass
+///   against a dark table): a cylinder's walls end at the base ellipse's
+///   widest row (`walls_end_px`), so the partner lies as far on the other
+///   side.
+///
+/// `None` unless the ellipse is as round as a base under that rim can be
+/// ([`round_as_a_base`]).
+fn base_from_one_line(
     frame: &Rgb8,
     centre_x: f32,
     (from, to): (f32, f32),
@@ -946,13 +950,24 @@ fn base_with_faint_crossing(
     const BELOW_WALLS_END_PX: f32 = 2.0;
     let column = CentreColumn::new(frame, centre_x, false);
     let rows = column.rows(from, to);
+    if rows.1 <= rows.0 + 1 {
+        return None;
+    }
     let seen = column.peak(rows, None)?;
-    let faint = column.faint();
-    let partner = faint.peak(rows, Some((seen, CROSSINGS_MIN_APART_ROWS)))?;
-    let (back, front) = (column.at(seen.min(partner)), column.at(seen.max(partner)));
-    let half_minor = 0.5 * (front - back);
-    let above_walls_end = back + half_minor <= walls_end_px + BELOW_WALLS_END_PX;
-    (round_as_a_base(half_minor, rim_half_minor_px) && above_walls_end).then_some((back, front))
+    let with_faint_partner = column
+        .faint()
+        .peak(rows, Some((seen, CROSSINGS_MIN_APART_ROWS)))
+        .map(|partner| (column.at(seen.min(partner)), column.at(seen.max(partner))))
+        .filter(|&(back, front)| {
+            let half_minor = 0.5 * (front - back);
+            round_as_a_base(half_minor, rim_half_minor_px)
+                && back + half_minor <= walls_end_px + BELOW_WALLS_END_PX
+        });
+    with_faint_partner.or_else(|| {
+        let half_minor = (walls_end_px - column.at(seen)).abs();
+        round_as_a_base(half_minor, rim_half_minor_px)
+            .then_some((walls_end_px - half_minor, walls_end_px + half_minor))
+    })
 }
 
 /// A base ellipse of `half_minor_px` under a rim of `rim_half_minor_px`
@@ -960,27 +975,6 @@ fn base_with_faint_crossing(
 /// than `BASE_MAX_TO_RIM` times as round is a line of the table.
 fn round_as_a_base(half_minor_px: f32, rim_half_minor_px: f32) -> bool {
     (rim_half_minor_px..=BASE_MAX_TO_RIM * rim_half_minor_px).contains(&half_minor_px)
-}
-
-/// The base's crossings of the centre column when one of them is too faint
-/// to see (its back, seen through the glass against a dark table): a
-/// cylinder's walls end at the base ellipse's widest row (`walls_end_px`),
-/// so the one crossing seen, the strongest dark line in `search`, has its
-/// partner as far on the other side. `None` unless the ellipse is as
-/// round as a base under that rim can be ([`round_as_a_base`]).
-fn base_about_walls_end(
-    frame: &Rgb8,
-    centre_x: f32,
-    (from, to): (f32, f32),
-    walls_end_px: f32,
-    rim_half_minor_px: f32,
-) -> Option<(f32, f32)> {
-    let seen = strongest_dark_line(frame, centre_x, from, to)?;
-    let half_minor = (walls_end_px - seen).abs();
-    if !round_as_a_base(half_minor, rim_half_minor_px) {
-        return None;
-    }
-    Some((walls_end_px - half_minor, walls_end_px + half_minor))
 }
 
 /// The base's crossings of the centre column when its back is hidden: a
