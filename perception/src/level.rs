@@ -339,7 +339,8 @@ struct Row {
     /// It looks like foam.
     foam: bool,
     /// It looks like foam by its grey alone: it took the colour out of a
-    /// coloured background. Foam in a shadow is that, however dark.
+    /// coloured background. Foam in a shadow is that, however dark (down to
+    /// `SHADED_FOAM_MIN_RATIO`).
     grey_foam: bool,
     /// Its grey level (median).
     grey: f32,
@@ -638,19 +639,17 @@ fn measure_row(
         band.clone().map(|x| chroma(frame.rgb(x, y))),
     );
     let grey = median_over(&mut buffers.values, band.map(|x| frame.grey(x, y)));
-    // Foam is opaque and bright: brighter than what was behind it, or as
-    // bright but with its own (cream) colour, or grey before a coloured
-    // background. Liquid darkens or tints.
-    let opaque = change > FOAM_MIN_CHANGE_SUM;
-    let as_bright = ratio > FOAM_AS_BRIGHT_RATIO;
-    let grey_foam = opaque
-        && ratio > SHADED_FOAM_MIN_RATIO
-        && frame_chroma < FOAM_CHROMA_MAX
-        && chroma_gain < -FOAM_LOST_CHROMA;
+    // Foam is opaque, white or cream, and bright: brighter than what was
+    // behind it, or as bright but with its own (cream) colour, or, before a
+    // coloured background whose colour it took out, however dark a shadow
+    // makes it. Liquid darkens or tints.
+    let opaque_cream = change > FOAM_MIN_CHANGE_SUM && frame_chroma < FOAM_CHROMA_MAX;
+    let grey_foam =
+        opaque_cream && ratio > SHADED_FOAM_MIN_RATIO && chroma_gain < -FOAM_LOST_CHROMA;
     let foam = grey_foam
-        || (opaque
-            && frame_chroma < FOAM_CHROMA_MAX
-            && (ratio > FOAM_BRIGHTER_RATIO || (as_bright && chroma_gain > FOAM_OWN_CHROMA)));
+        || (opaque_cream
+            && (ratio > FOAM_BRIGHTER_RATIO
+                || (ratio > FOAM_AS_BRIGHT_RATIO && chroma_gain > FOAM_OWN_CHROMA)));
     Row {
         change,
         ratio,
