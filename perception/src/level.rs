@@ -271,6 +271,15 @@ const STEP_MAX_RAMP_ROWS: usize = 2;
 
 // The liquid's front edge under foam.
 
+/// The front edge is read on this share of the band's columns, about its
+/// centre (the band spans 0.45 of the container's width, this 0.135 of
+/// it): at the median's column the edge's ellipse lies within 0.2 px of the
+/// centre column's row even in the bowl (half a minor axis of 45 px).
+const CENTRE_SHARE: f32 = 0.3;
+/// Fewer centre columns than this, the stream's left out, and the whole
+/// band is taken.
+const CENTRE_MIN_COLUMNS: usize = 5;
+
 /// Rows below the foam's end where the liquid's own brightness is read:
 /// past the rows where the foam thins out.
 const LIQUID_ROWS: Range<usize> = 4..16;
@@ -287,6 +296,10 @@ const LIQUID_REACHED_SHARE: f32 = 0.9;
 /// The search for it starts this many rows above the foam's end (the
 /// block's last rows may be thinning foam already).
 const LIQUID_SEARCH_ABOVE_ROWS: usize = 2;
+/// A row that reached the liquid's brightness is a mark in front of the
+/// foam when foam shows again within this many rows below it (the
+/// measuring cup's graduations are 1-2 rows thick).
+const FOAM_RESUME_ROWS: usize = 3;
 
 /// What one frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -336,6 +349,8 @@ struct Row {
     change: f32,
     /// Its grey over the reference's (median).
     ratio: f32,
+    /// The same on the band's centre columns, the stream's left out.
+    centre_ratio: f32,
     /// It looks like foam.
     foam: bool,
     /// It looks like foam by its grey alone: it took the colour out of a
@@ -354,6 +369,7 @@ impl Row {
     const UNCHANGED: Row = Row {
         change: 0.0,
         ratio: 1.0,
+        centre_ratio: 1.0,
         foam: false,
         grey_foam: false,
         grey: 0.0,
@@ -366,6 +382,7 @@ impl Row {
 struct Rows {
     change: Vec<f32>,
     ratio: Vec<f32>,
+    centre_ratio: Vec<f32>,
     foam: Vec<bool>,
     grey_foam: Vec<bool>,
     grey: Vec<f32>,
@@ -376,6 +393,7 @@ impl Rows {
     fn clear(&mut self) {
         self.change.clear();
         self.ratio.clear();
+        self.centre_ratio.clear();
         self.foam.clear();
         self.grey_foam.clear();
         self.grey.clear();
@@ -385,6 +403,7 @@ impl Rows {
     fn push(&mut self, row: Row) {
         self.change.push(row.change);
         self.ratio.push(row.ratio);
+        self.centre_ratio.push(row.centre_ratio);
         self.foam.push(row.foam);
         self.grey_foam.push(row.grey_foam);
         self.grey.push(row.grey);
@@ -615,6 +634,7 @@ fn measure_row(
         buffers.chroma_gain.push(chroma(f) - chroma(r));
     }
     let mut change = row_change(&mut buffers.change);
+    let mut centre_ratio = centre_median(buffers);
     // Medians: the stream in front of the foam must not outvote it.
     let mut ratio = median(&mut buffers.ratio);
     let chroma_gain = median(&mut buffers.chroma_gain);
@@ -632,6 +652,7 @@ fn measure_row(
             change = in_shadow;
             light = shadow.mean_relative(gain);
             ratio /= light;
+            centre_ratio /= light;
         }
     }
     let frame_chroma = median_over(
@@ -653,11 +674,34 @@ fn measure_row(
     Row {
         change,
         ratio,
+        centre_ratio,
         foam,
         grey_foam,
         grey,
         light,
     }
+}
+
+/// The median of `buffers.ratio` over the band's centre columns, those the
+/// stream falls through left out; over the whole band when the stream
+/// leaves too few. A surface's front edge is lowest on the centre column
+/// and rises to each side along its ellipse: the band's median follows the
+/// edge a quarter of the band out, rows above the centre's in a wide bowl.
+fn centre_median(buffers: &mut BandBuffers) -> f32 {
+    let width = buffers.ratio.len();
+    let half = ((CENTRE_SHARE * width as f32) as usize / 2).max(1);
+    let centre = (width / 2).saturating_sub(half)..(width / 2 + half).min(width);
+    buffers.values.clear();
+    for x in centre {
+        if !buffers.stream.get(x).copied().unwrap_or(false) {
+            buffers.values.push(buffers.ratio[x]);
+        }
+    }
+    if buffers.values.len() < CENTRE_MIN_COLUMNS {
+        buffers.values.clear();
+        buffers.values.extend_from_slice(&buffers.ratio);
+    }
+    median(&mut buffers.values)
 }
 
 /// The change above which a row changed, from the noise floor in rows
@@ -1166,7 +1210,8 @@ fn levels_of(
     let (liquid, foam_top, confidence) = match seen {
         Seen::Liquid | Seen::ThinFoam => (top_fraction, top_fraction, edge.contrast),
         Seen::FoamOverLiquid => {
-            let front = liquid_front_edge(&rows.ratio, foam.start, foam.end, window.y_bottom);
+            let front =
+                liquid_front_edge(&rows.centre_ratio, foam.start, foam.end, window.y_bottom);
             let liquid = view
                 .fraction_of_edge(front, false, camera)
                 .clamp(0.0, top_fraction);
@@ -1202,25 +1247,47 @@ fn levels_of(
 /// Toward the edge the rays cross less and less foam before the liquid, so
 /// the foam thins out over a few rows; the edge is where the picture has
 /// nearly reached the liquid's own brightness, not where the foam starts
-/// to fade.
+/// to fade. Low in a bowl the edge lies a few rows above the base's front,
+/// too few for the liquid's rows: its brightness is then the row below the
+/// foam furthest from the foam's.
 fn liquid_front_edge(ratio: &[f32], foam_start: usize, foam_end: usize, y_bottom: usize) -> f32 {
     let below =
         (foam_end + LIQUID_ROWS.start).min(y_bottom)..(foam_end + LIQUID_ROWS.end).min(y_bottom);
-    if below.len() < LIQUID_MIN_ROWS {
-        return foam_end as f32;
-    }
-    let search_end = below.end;
     let foam = median_of(&ratio[foam_start.max(foam_end.saturating_sub(FOAM_LAST_ROWS))..foam_end]);
-    let liquid = median_of(&ratio[below]);
+    let (liquid, search_end) = if below.len() >= LIQUID_MIN_ROWS {
+        (median_of(&ratio[below.clone()]), below.end)
+    } else {
+        let Some(furthest) = ratio
+            .get(foam_end..y_bottom)
+            .unwrap_or(&[])
+            .iter()
+            .copied()
+            .max_by(|a, b| (a - foam).abs().total_cmp(&(b - foam).abs()))
+        else {
+            return foam_end as f32;
+        };
+        (furthest, y_bottom)
+    };
     if (liquid - foam).abs() < LIQUID_MIN_STEP_RATIO {
         return foam_end as f32;
     }
     let level = foam + LIQUID_REACHED_SHARE * (liquid - foam);
-    let reached = |y: usize| (ratio[y] - level) * (liquid - foam).signum() >= 0.0;
+    let towards_liquid = (liquid - foam).signum();
+    let reached = |y: usize| (ratio[y] - level) * towards_liquid >= 0.0;
+    // A graduation printed on the front wall hides the foam behind it for
+    // a row or two, as the liquid would; the foam shows again below it.
+    let midway = 0.5 * (foam + liquid);
+    let foam_resumes = |y: usize| {
+        ratio
+            .get(y + 1..(y + 1 + FOAM_RESUME_ROWS).min(y_bottom))
+            .unwrap_or(&[])
+            .iter()
+            .any(|&r| (r - midway) * towards_liquid < 0.0)
+    };
     let from = foam_end
         .saturating_sub(LIQUID_SEARCH_ABOVE_ROWS)
         .max(foam_start + 1);
-    let Some(y) = (from..search_end).find(|&y| reached(y)) else {
+    let Some(y) = (from..search_end).find(|&y| reached(y) && !foam_resumes(y)) else {
         return foam_end as f32;
     };
     // Between the centres of rows y - 1 and y.
@@ -1352,6 +1419,59 @@ mod tests {
             }
             None => (plain, plain, false),
         }
+    }
+
+    #[test]
+    fn front_edge_is_read_on_the_centre_columns() {
+        // Low in a wide bowl the edge has risen off the centre: two thirds
+        // of the band already show the liquid (0.5) on this row, the
+        // centre still the foam (2.0), and the stream (0.2) falls through
+        // the middle of it.
+        let mut buffers = BandBuffers::default();
+        let width = 60;
+        buffers.ratio = (0..width)
+            .map(|x| match x {
+                29..=31 => 0.2,
+                21..=38 => 2.0,
+                _ => 0.5,
+            })
+            .collect();
+        buffers.stream = (0..width).map(|x| (29..=31).contains(&x)).collect();
+        assert_eq!(median_of(&buffers.ratio), 0.5);
+        assert_eq!(centre_median(&mut buffers), 2.0);
+    }
+
+    #[test]
+    fn graduation_in_front_of_the_foam_is_not_the_liquid() {
+        // Foam (2.0) to row 28, a graduation (1.0) over rows 24-25 hiding
+        // it, the liquid (1.0) from row 28; the foam's block ends at 26.
+        let ratio: Vec<f32> = (0..60)
+            .map(|y| match y {
+                24 | 25 => 1.0,
+                10..=27 => 2.0,
+                _ => 1.0,
+            })
+            .collect();
+        let edge = liquid_front_edge(&ratio, 10, 26, 59);
+        assert!((27.5..28.5).contains(&edge), "{edge}");
+    }
+
+    #[test]
+    fn front_edge_just_above_the_base_is_found() {
+        // Low in a bowl the liquid shows on two rows between the foam and
+        // the base's ring (0.9), too few to read its brightness below them.
+        let ratio: Vec<f32> = (0..60)
+            .map(|y| match y {
+                40 => 1.3,
+                41 => 0.7,
+                42 => 0.75,
+                43 => 0.9,
+                10..=39 => 2.0,
+                _ => 1.0,
+            })
+            .collect();
+        let edge = liquid_front_edge(&ratio, 10, 40, 44);
+        assert!((41.0..41.5).contains(&edge), "{edge}");
     }
 
     #[test]

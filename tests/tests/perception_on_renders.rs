@@ -448,16 +448,19 @@ fn base_before_dark_wood_is_found_works() {
 
 /// The bowl (coke 30-40 % is what the paper poured into it), seen by
 /// camera 1, nominal and under the perturbation seeds, at 15-60 % of its
-/// height, without foam and under a thin head.
+/// height without foam and at 20-60 % under a thin head. Under a head the
+/// liquid shows through the front wall only, and at 15 % its front lies
+/// below the base's front in the image (the rounded bottom widens faster
+/// than the view descends): no row tells 15 % from the bottom there.
 #[test]
 fn perception_coke_in_bowl_works() {
     let bowl = look("bowl");
     let drink = Drink::load("coke").unwrap();
-    for foam_mm in [0.0, 3.0] {
+    for (foam_mm, twentieths, liquid_max) in [(0.0, 3..=12, 0.015), (3.0, 4..=12, 0.02)] {
         let mut worst = Worst::default();
         for seed in CAMERA_SEEDS {
             let camera = CameraConfig::load("1").unwrap().perturbed(seed);
-            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
+            let w = sweep_in(&bowl, twentieths.clone(), &camera, &drink, foam_mm, false);
             eprintln!(
                 "bowl camera 1 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
                 w.liquid, w.foam
@@ -465,14 +468,14 @@ fn perception_coke_in_bowl_works() {
             worst.liquid = worst.liquid.max(w.liquid);
             worst.foam = worst.foam.max(w.foam);
         }
-        // Under a head, seen from above the bowl's shallow front, the liquid
-        // reads up to about 0.05 high (the thin foam's edge lets the liquid
-        // show through above its true level); the controller waits for the
-        // head to go before it trusts the liquid (rt-control's
-        // wait-to-observe), so only the foam top is held to account there.
-        if foam_mm == 0.0 {
-            assert!(worst.liquid < 0.015, "worst liquid error {}", worst.liquid);
-        }
+        // The liquid's front edge under the head is read on the band's
+        // centre columns: over the whole band it followed the edge's
+        // ellipse up to each side and read up to 0.05 high.
+        assert!(
+            worst.liquid < liquid_max,
+            "foam {foam_mm} mm: worst liquid error {}",
+            worst.liquid
+        );
         assert!(
             worst.foam < 0.02,
             "foam {foam_mm} mm: worst foam error {}",
