@@ -1212,9 +1212,18 @@ fn levels_of(
         Seen::FoamOverLiquid => {
             let front =
                 liquid_front_edge(&rows.centre_ratio, foam.start, foam.end, window.y_bottom);
-            let liquid = view
-                .fraction_of_edge(front, false, camera)
-                .clamp(0.0, top_fraction);
+            // Low in a bowl the liquid's front lies below the base's front
+            // in the image and maps to the bottom: no row tells the level
+            // there. The foam block's end still rises with it (it reads a
+            // few % high), and a level read as the bottom under a head
+            // would be refused as a drop until the head thins.
+            let at_front = view.fraction_of_edge(front, false, camera);
+            let liquid = if at_front > 0.0 {
+                at_front
+            } else {
+                view.fraction_of_edge(foam.end as f32, false, camera)
+            };
+            let liquid = liquid.clamp(0.0, top_fraction);
             (liquid, top_fraction, edge.contrast)
         }
         Seen::FoamToBase => (
