@@ -271,15 +271,6 @@ const STEP_MAX_RAMP_ROWS: usize = 2;
 
 // The liquid's front edge under foam.
 
-/// The front edge is read on this share of the band's columns, about its
-/// centre (the band spans 0.45 of the container's width, this 0.135 of
-/// it): at the median's column the edge's ellipse lies within 0.2 px of the
-/// centre column's row even in the bowl (half a minor axis of 45 px).
-const CENTRE_SHARE: f32 = 0.3;
-/// Fewer centre columns than this, the stream's left out, and the whole
-/// band is taken.
-const CENTRE_MIN_COLUMNS: usize = 5;
-
 /// Rows below the foam's end where the liquid's own brightness is read:
 /// past the rows where the foam thins out.
 const LIQUID_ROWS: Range<usize> = 4..16;
@@ -349,8 +340,6 @@ struct Row {
     change: f32,
     /// Its grey over the reference's (median).
     ratio: f32,
-    /// The same on the band's centre columns, the stream's left out.
-    centre_ratio: f32,
     /// It looks like foam.
     foam: bool,
     /// It looks like foam by its grey alone: it took the colour out of a
@@ -369,7 +358,6 @@ impl Row {
     const UNCHANGED: Row = Row {
         change: 0.0,
         ratio: 1.0,
-        centre_ratio: 1.0,
         foam: false,
         grey_foam: false,
         grey: 0.0,
@@ -382,7 +370,6 @@ impl Row {
 struct Rows {
     change: Vec<f32>,
     ratio: Vec<f32>,
-    centre_ratio: Vec<f32>,
     foam: Vec<bool>,
     grey_foam: Vec<bool>,
     grey: Vec<f32>,
@@ -393,7 +380,6 @@ impl Rows {
     fn clear(&mut self) {
         self.change.clear();
         self.ratio.clear();
-        self.centre_ratio.clear();
         self.foam.clear();
         self.grey_foam.clear();
         self.grey.clear();
@@ -403,7 +389,6 @@ impl Rows {
     fn push(&mut self, row: Row) {
         self.change.push(row.change);
         self.ratio.push(row.ratio);
-        self.centre_ratio.push(row.centre_ratio);
         self.foam.push(row.foam);
         self.grey_foam.push(row.grey_foam);
         self.grey.push(row.grey);
@@ -634,7 +619,6 @@ fn measure_row(
         buffers.chroma_gain.push(chroma(f) - chroma(r));
     }
     let mut change = row_change(&mut buffers.change);
-    let mut centre_ratio = centre_median(buffers);
     // Medians: the stream in front of the foam must not outvote it.
     let mut ratio = median(&mut buffers.ratio);
     let chroma_gain = median(&mut buffers.chroma_gain);
@@ -652,7 +636,6 @@ fn measure_row(
             change = in_shadow;
             light = shadow.mean_relative(gain);
             ratio /= light;
-            centre_ratio /= light;
         }
     }
     let frame_chroma = median_over(
@@ -674,34 +657,11 @@ fn measure_row(
     Row {
         change,
         ratio,
-        centre_ratio,
         foam,
         grey_foam,
         grey,
         light,
     }
-}
-
-/// The median of `buffers.ratio` over the band's centre columns, those the
-/// stream falls through left out; over the whole band when the stream
-/// leaves too few. A surface's front edge is lowest on the centre column
-/// and rises to each side along its ellipse: the band's median follows the
-/// edge a quarter of the band out, rows above the centre's in a wide bowl.
-fn centre_median(buffers: &mut BandBuffers) -> f32 {
-    let width = buffers.ratio.len();
-    let half = ((CENTRE_SHARE * width as f32) as usize / 2).max(1);
-    let centre = (width / 2).saturating_sub(half)..(width / 2 + half).min(width);
-    buffers.values.clear();
-    for x in centre {
-        if !buffers.stream.get(x).copied().unwrap_or(false) {
-            buffers.values.push(buffers.ratio[x]);
-        }
-    }
-    if buffers.values.len() < CENTRE_MIN_COLUMNS {
-        buffers.values.clear();
-        buffers.values.extend_from_slice(&buffers.ratio);
-    }
-    median(&mut buffers.values)
 }
 
 /// The change above which a row changed, from the noise floor in rows
@@ -1210,8 +1170,7 @@ fn levels_of(
     let (liquid, foam_top, confidence) = match seen {
         Seen::Liquid | Seen::ThinFoam => (top_fraction, top_fraction, edge.contrast),
         Seen::FoamOverLiquid => {
-            let front =
-                liquid_front_edge(&rows.centre_ratio, foam.start, foam.end, window.y_bottom);
+            let front = liquid_front_edge(&rows.ratio, foam.start, foam.end, window.y_bottom);
             // Low in a bowl the liquid's front lies below the base's front
             // in the image and maps to the bottom: no row tells the level
             // there. The foam block's end still rises with it (it reads a
@@ -1428,26 +1387,6 @@ mod tests {
             }
             None => (plain, plain, false),
         }
-    }
-
-    #[test]
-    fn front_edge_is_read_on_the_centre_columns() {
-        // Low in a wide bowl the edge has risen off the centre: two thirds
-        // of the band already show the liquid (0.5) on this row, the
-        // centre still the foam (2.0), and the stream (0.2) falls through
-        // the middle of it.
-        let mut buffers = BandBuffers::default();
-        let width = 60;
-        buffers.ratio = (0..width)
-            .map(|x| match x {
-                29..=31 => 0.2,
-                21..=38 => 2.0,
-                _ => 0.5,
-            })
-            .collect();
-        buffers.stream = (0..width).map(|x| (29..=31).contains(&x)).collect();
-        assert_eq!(median_of(&buffers.ratio), 0.5);
-        assert_eq!(centre_median(&mut buffers), 2.0);
     }
 
     #[test]

@@ -456,7 +456,7 @@ fn base_before_dark_wood_is_found_works() {
 fn perception_coke_in_bowl_works() {
     let bowl = look("bowl");
     let drink = Drink::load("coke").unwrap();
-    for (foam_mm, twentieths, liquid_max) in [(0.0, 3..=12, 0.015), (3.0, 4..=12, 0.02)] {
+    for (foam_mm, twentieths, liquid_max) in [(0.0, 3..=12, 0.015), (3.0, 4..=12, 0.03)] {
         let mut worst = Worst::default();
         for seed in CAMERA_SEEDS {
             let camera = CameraConfig::load("1").unwrap().perturbed(seed);
@@ -468,9 +468,12 @@ fn perception_coke_in_bowl_works() {
             worst.liquid = worst.liquid.max(w.liquid);
             worst.foam = worst.foam.max(w.foam);
         }
-        // The liquid's front edge under the head is read on the band's
-        // centre columns: over the whole band it followed the edge's
-        // ellipse up to each side and read up to 0.05 high.
+        // Under the head the front edge is read on the centre band's
+        // median, which follows the edge's ellipse up each side: up to
+        // 0.03 high here (0.034 before the edge was looked for on the rows
+        // just above the base). Read on the centre columns alone it would be
+        // 0.016, but pours then end over their targets (BENCHMARKS.md,
+        // session 14).
         assert!(
             worst.liquid < liquid_max,
             "foam {foam_mm} mm: worst liquid error {}",
