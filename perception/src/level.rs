@@ -1174,13 +1174,19 @@ fn levels_of(
             // Low in a bowl the liquid's front lies below the base's front
             // in the image and maps to the bottom: no row tells the level
             // there. The foam block's end still rises with it (it reads a
-            // few % high), and a level read as the bottom under a head
-            // would be refused as a drop until the head thins.
+            // few % high); when it maps to the bottom too, the head is read
+            // as a thin one, at its top. A level read as the bottom under a
+            // head is refused by rt-control as a drop, and a few such
+            // frames in a row end the pour at its deadline (MTN DEW's
+            // calibration step at 70 degrees into the bowl did).
             let at_front = view.fraction_of_edge(front, false, camera);
+            let at_foam_end = view.fraction_of_edge(foam.end as f32, false, camera);
             let liquid = if at_front > 0.0 {
                 at_front
+            } else if at_foam_end > 0.0 {
+                at_foam_end
             } else {
-                view.fraction_of_edge(foam.end as f32, false, camera)
+                top_fraction
             };
             let liquid = liquid.clamp(0.0, top_fraction);
             (liquid, top_fraction, edge.contrast)

@@ -191,3 +191,33 @@ fn calibrate_refuses_what_it_cannot_fit_or_hold_works() {
     assert!(!file.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// MTN DEW's head low in the bowl: at 70 degrees its liquid's front and
+/// the head's end both lie below the base's front in the image, and were
+/// read as the bottom for a few frames in a row; rt-control refused them
+/// as a drop and the step ended `perception_timeout` at its deadline
+/// (session 14). Now the head is read at its top there.
+#[test]
+fn calibrate_mtn_dew_into_the_bowl_works() {
+    let dir = temp_dir("mtn-dew");
+    let file = dir.join("mtn-dew.toml");
+    let file_arg = file.display().to_string();
+    let out = calibrate(
+        &instance("calibrate-mtn-dew"),
+        &[
+            "--drink",
+            "mtn-dew",
+            "--angles-deg",
+            "70,75,80,85",
+            "--out",
+            &file_arg,
+        ],
+        "",
+    );
+    let r = summary(&out);
+    assert_eq!(r["outcome"], "done", "{r}");
+    for s in r["steps"].as_array().expect("steps") {
+        assert_eq!(s["outcome"], "done", "{s}");
+    }
+    assert!(file.exists());
+}

@@ -448,19 +448,20 @@ fn base_before_dark_wood_is_found_works() {
 
 /// The bowl (coke 30-40 % is what the paper poured into it), seen by
 /// camera 1, nominal and under the perturbation seeds, at 15-60 % of its
-/// height without foam and at 20-60 % under a thin head. Under a head the
-/// liquid shows through the front wall only, and at 15 % its front lies
-/// below the base's front in the image (the rounded bottom widens faster
-/// than the view descends): no row tells 15 % from the bottom there.
+/// height, without foam and under a thin head. Under a head the liquid
+/// shows through the front wall only, and at 15 % its front lies below the
+/// base's front in the image (the rounded bottom widens faster than the
+/// view descends): there it is read at the head's top, never as the bottom
+/// (once 0 on seed 2, which rt-control refuses as a drop).
 #[test]
 fn perception_coke_in_bowl_works() {
     let bowl = look("bowl");
     let drink = Drink::load("coke").unwrap();
-    for (foam_mm, twentieths, liquid_max) in [(0.0, 3..=12, 0.015), (3.0, 4..=12, 0.03)] {
+    for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.03)] {
         let mut worst = Worst::default();
         for seed in CAMERA_SEEDS {
             let camera = CameraConfig::load("1").unwrap().perturbed(seed);
-            let w = sweep_in(&bowl, twentieths.clone(), &camera, &drink, foam_mm, false);
+            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
             eprintln!(
                 "bowl camera 1 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
                 w.liquid, w.foam
