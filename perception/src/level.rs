@@ -1179,16 +1179,12 @@ fn levels_of(
             // head is refused by rt-control as a drop, and a few such
             // frames in a row end the pour at its deadline (MTN DEW's
             // calibration step at 70 degrees into the bowl did).
-            let at_front = view.fraction_of_edge(front, false, camera);
-            let at_foam_end = view.fraction_of_edge(foam.end as f32, false, camera);
-            let liquid = if at_front > 0.0 {
-                at_front
-            } else if at_foam_end > 0.0 {
-                at_foam_end
-            } else {
-                top_fraction
-            };
-            let liquid = liquid.clamp(0.0, top_fraction);
+            let above_bottom =
+                |row: f32| Some(view.fraction_of_edge(row, false, camera)).filter(|&f| f > 0.0);
+            let liquid = above_bottom(front)
+                .or_else(|| above_bottom(foam.end as f32))
+                .unwrap_or(top_fraction)
+                .min(top_fraction);
             (liquid, top_fraction, edge.contrast)
         }
         Seen::FoamToBase => (
