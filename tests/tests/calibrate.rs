@@ -220,4 +220,5 @@ fn calibrate_mtn_dew_into_the_bowl_works() {
         assert_eq!(s["outcome"], "done", "{s}");
     }
     assert!(file.exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }

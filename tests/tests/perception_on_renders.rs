@@ -451,8 +451,9 @@ fn base_before_dark_wood_is_found_works() {
 /// height, without foam and under a thin head. Under a head the liquid
 /// shows through the front wall only, and at 15 % its front lies below the
 /// base's front in the image (the rounded bottom widens faster than the
-/// view descends): there it is read at the head's top, never as the bottom
-/// (once 0 on seed 2, which rt-control refuses as a drop).
+/// view descends): there it is read at the head block's end or the head's
+/// top, never as the bottom (d976e2e read 0 on seed 2, which rt-control
+/// refuses as a drop).
 #[test]
 fn perception_coke_in_bowl_works() {
     let bowl = look("bowl");
@@ -471,10 +472,10 @@ fn perception_coke_in_bowl_works() {
         }
         // Under the head the front edge is read on the centre band's
         // median, which follows the edge's ellipse up each side: up to
-        // 0.03 high here (0.034 before the edge was looked for on the rows
-        // just above the base). Read on the centre columns alone it would be
-        // 0.016, but pours then end over their targets (BENCHMARKS.md,
-        // session 14).
+        // 0.029 off here (75f7893, before the edge was looked for on the
+        // rows just above the base: 0.051). Read on the centre columns
+        // alone (d976e2e) it was 0.016 from 20 %, but pours then ended over
+        // their targets (BENCHMARKS.md, session 14).
         assert!(
             worst.liquid < liquid_max,
             "foam {foam_mm} mm: worst liquid error {}",
