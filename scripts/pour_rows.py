@@ -12,13 +12,10 @@ that ended `done` (the others are counted after the figures). The last
 row gives every build's mean and worst over all its pours, and how many
 were within 0.5 % of their target.
 """
-import json
 import statistics
 import sys
 
-
-def load(path):
-    return [json.loads(line) for line in open(path) if line.startswith("{")]
+from compare_pours import load
 
 
 def main(args):
