@@ -148,6 +148,10 @@ const SHADOW_PIECE_MIN_PX: usize = 6;
 /// it: it takes its neighbours' light.
 const SHADOW_PIECE_SEEN_MIN_PX: usize = 3;
 
+/// A block of at least this many faintly changed rows over a head is light
+/// on the background, not contents (`below_faint_light`).
+const FAINT_OVER_HEAD_MIN_ROWS: usize = 8;
+
 // The stream across the band.
 
 /// A column of a row above the rim is crossed by the stream when it changed
@@ -351,6 +355,9 @@ struct Row {
     /// The light on it over the frame's (the arm's shadow's mean factor
     /// where a shadow explained the row, else 1).
     light: f32,
+    /// Its chroma less the reference's (median): light keeps the colour of
+    /// what it falls on, a tinted drink changes it.
+    chroma_gain: f32,
 }
 
 impl Row {
@@ -362,6 +369,7 @@ impl Row {
         grey_foam: false,
         grey: 0.0,
         light: 1.0,
+        chroma_gain: 0.0,
     };
 }
 
@@ -374,6 +382,7 @@ struct Rows {
     grey_foam: Vec<bool>,
     grey: Vec<f32>,
     light: Vec<f32>,
+    chroma_gain: Vec<f32>,
 }
 
 impl Rows {
@@ -384,6 +393,7 @@ impl Rows {
         self.grey_foam.clear();
         self.grey.clear();
         self.light.clear();
+        self.chroma_gain.clear();
     }
 
     fn push(&mut self, row: Row) {
@@ -393,6 +403,7 @@ impl Rows {
         self.grey_foam.push(row.grey_foam);
         self.grey.push(row.grey);
         self.light.push(row.light);
+        self.chroma_gain.push(row.chroma_gain);
     }
 
     /// The brightness ratio of row `y`, 1 (no change) outside the image.
@@ -561,6 +572,9 @@ pub fn measure_levels(
             ..Levels::default()
         };
     };
+    let top = below_faint_light(&scratch.rows, top, &window)
+        .and_then(|head| contents_top(&scratch.rows.change, threshold, &window, head, rim))
+        .unwrap_or(top);
     let edge = back_edge(&scratch.rows.change, top, window.y_top, window.y_bottom);
     let found = Found {
         top,
@@ -661,6 +675,7 @@ fn measure_row(
         grey_foam,
         grey,
         light,
+        chroma_gain,
     }
 }
 
@@ -950,6 +965,34 @@ fn contents_top(
             && block().nth(BLOCK_LEADING_ROWS - 1).is_some_and(changed)
             && block().filter(|&r| changed(r)).count() >= BLOCK_CHANGED_ROWS
     })
+}
+
+/// The first row past a block of faint change from `top` down, when a head
+/// starts within `FOAM_START_ROWS` of it: no drink shows a faint change
+/// above its head (the head is on top), so such a block is light on what
+/// is behind the glass.
+///
+/// A soft shadow's edge crossing the band curves between the pieces
+/// `row_shadow` measures its light on, and leaves a change just over the
+/// threshold in the rows it darkens (camera 3, tuning seed 134: 13-27 on a
+/// threshold of 12, over 50 rows above a head at the base that changed by
+/// 50-150); so does a shadow too faint to be taken out (tuning seed 136:
+/// 13-20 on 15, over 36 rows). Those rows started the contents 15-20 %
+/// above the head, and rt-control, refusing the jump, ran into its
+/// deadline. Light keeps the colour of what it falls on; a faint row whose
+/// colour changed is kept as contents (without that test, camera 3's MTN
+/// DEW and beer in the cup went from a p95 of 1.24 to 2.98-3.26 % on the
+/// tuning renders: a tinted drink changes a row faintly). A block of fewer than
+/// `FAINT_OVER_HEAD_MIN_ROWS` rows is kept: it may be the head's own ramp.
+fn below_faint_light(rows: &Rows, top: usize, window: &Window) -> Option<usize> {
+    let faint = |y: usize| {
+        !rows.foam[y]
+            && rows.change[y] < FOAM_MIN_CHANGE_SUM
+            && rows.chroma_gain[y].abs() <= SHADOW_CHROMA_MAX
+    };
+    let end = (top..window.y_bottom).find(|&y| !faint(y))?;
+    let head_follows = (end..(end + FOAM_START_ROWS).min(window.y_bottom)).any(|y| rows.foam[y]);
+    (head_follows && end - top >= FAINT_OVER_HEAD_MIN_ROWS).then_some(end)
 }
 
 /// The back edge of the topmost surface, whose first changed row is `top`.
@@ -1556,6 +1599,70 @@ mod tests {
             rows.light[y] = 0.97;
         }
         assert_eq!(foam_block(&rows, 10, 59, rim).rows(), 0);
+    }
+
+    /// Rows of faint change over a head (a soft shadow's residue, camera 3,
+    /// tuning seeds 134 and 136) are not the contents' top: the head's first
+    /// row is. A short faint block (a ramp) and faint rows over no head (a
+    /// clear drink) are kept.
+    #[test]
+    fn faint_rows_over_a_head_are_light_not_contents() {
+        let faint = Row {
+            change: 20.0,
+            ratio: 0.95,
+            light: 0.9,
+            ..Row::UNCHANGED
+        };
+        let head_ramp = Row {
+            change: 90.0,
+            ratio: 1.2,
+            ..Row::UNCHANGED
+        };
+        let foam = Row {
+            change: 150.0,
+            ratio: 1.7,
+            foam: true,
+            grey: 130.0,
+            ..Row::UNCHANGED
+        };
+        let window = Window {
+            y_top: 0,
+            y_bottom: 79,
+            top_search_end: 77,
+            band: 0..50,
+        };
+        let rows_of = |faint_rows: Range<usize>, below: Row| {
+            let mut rows = Rows::default();
+            for y in 0..80 {
+                rows.push(match y {
+                    y if faint_rows.contains(&y) => faint,
+                    y if y < faint_rows.start => Row::UNCHANGED,
+                    y if y == faint_rows.end => head_ramp,
+                    _ => below,
+                });
+            }
+            rows
+        };
+        // 30 faint rows, a ramp row, then the head.
+        let rows = rows_of(10..40, foam);
+        assert_eq!(below_faint_light(&rows, 10, &window), Some(40));
+        // A block of 4 faint rows may be the head's ramp: kept.
+        let rows = rows_of(36..40, foam);
+        assert_eq!(below_faint_light(&rows, 36, &window), None);
+        // Faint rows over no head (water, then its base's strong change).
+        let base = Row {
+            change: 60.0,
+            ratio: 0.9,
+            ..Row::UNCHANGED
+        };
+        let rows = rows_of(10..40, base);
+        assert_eq!(below_faint_light(&rows, 10, &window), None);
+        // Faint rows that changed colour are a tinted drink: kept.
+        let mut rows = rows_of(10..40, foam);
+        for y in 10..40 {
+            rows.chroma_gain[y] = 0.2;
+        }
+        assert_eq!(below_faint_light(&rows, 10, &window), None);
     }
 
     /// A coke head before camera 3's white wall is cream and a little

@@ -13,8 +13,14 @@ fn pour_works(drink: &str, target: u32) {
 
 /// A pour into `container`, under perturbation seed `perturb` (0: nominal).
 fn pour_in_works(drink: &str, container: &str, target: u32, perturb: u32) {
+    pour_seen_works(drink, container, target, ("3", perturb), "1");
+}
+
+/// A pour seen by camera placement `camera`, under simulation seed
+/// `seed.0` and perturbation seed `seed.1`.
+fn pour_seen_works(drink: &str, container: &str, target: u32, seed: (&str, u32), camera: &str) {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let name = instance(&format!("{drink}-{container}-{target}"));
+    let name = instance(&format!("{drink}-{container}-{target}-{camera}"));
     let output = pour_sim(
         &name,
         &[
@@ -25,9 +31,11 @@ fn pour_in_works(drink: &str, container: &str, target: u32, perturb: u32) {
             "--target",
             &target.to_string(),
             "--seed",
-            "3",
+            seed.0,
             "--perturb",
-            &perturb.to_string(),
+            &seed.1.to_string(),
+            "--camera",
+            camera,
         ],
     );
     let s = summary(&output);
@@ -36,7 +44,7 @@ fn pour_in_works(drink: &str, container: &str, target: u32, perturb: u32) {
             .unwrap_or_else(|| panic!("{k} missing in {s}"))
     };
     assert_eq!(s["outcome"], "done", "{s}");
-    assert_eq!(s["camera"], "1", "{s}");
+    assert_eq!(s["camera"], camera, "{s}");
     assert!(output.status.success(), "exit {:?}: {s}", output.status);
     let error = (f("final_level_pct_scale") - f64::from(target)).abs();
     assert!(
@@ -87,6 +95,16 @@ fn pour_coke_bowl_35_works() {
 
 /// Beer: the pour ends on the settled level (liquid plus the head's
 /// liquid), which the scale weighs.
+/// Camera 3, tuning seed 134: the arm's soft shadow crosses the table
+/// behind the glass while the first head forms at the base. Its faint
+/// change started the contents 15-20 % above the head, rt-control refused
+/// every such read, and the pour (and its second look) ended
+/// `perception_timeout` at 17 %.
+#[test]
+fn pour_coke_camera_3_in_the_arms_soft_shadow_works() {
+    pour_seen_works("coke", "cup", 40, ("134", 134), "3");
+}
+
 #[test]
 fn pour_beer_40_works() {
     pour_in_works("beer", "cup", 40, 2);
