@@ -222,8 +222,12 @@ pub fn run(
                             )
                         };
                         let summary = sim_pour::run(&request).map_err(|f| f.error)?;
-                        speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
                         each(&summary, camera);
+                        if summary.interrupted {
+                            // Its aborted run would count as a failure.
+                            bail!("interrupted: {} of the population's runs done", speed.len());
+                        }
+                        speed.push(summary.sim_time_s / summary.wall_time_s.max(1e-9));
                         summaries.push(summary);
                     }
                     rows.push(row(drink, container, camera, target, &summaries, offer));

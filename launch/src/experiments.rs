@@ -9,7 +9,7 @@
 use crate::bench;
 use crate::report::Summary;
 use crate::sim_pour;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use serde::Serialize;
 
 /// The first evaluation seed; by default trial k runs on `FIRST_SEED + k`.
@@ -367,6 +367,14 @@ pub fn run(
             }
             let summary = sim_pour::run(&request).map_err(|f| f.error)?;
             each(paper, &summary);
+            if summary.interrupted {
+                // Its aborted trial would count in the row.
+                bail!(
+                    "interrupted in {} at {} %, seed {seed}",
+                    paper.table,
+                    paper.target_pct
+                );
+            }
             runs.push(summary);
         }
         let finals: Vec<f64> = runs.iter().map(|s| s.final_level_pct_scale).collect();

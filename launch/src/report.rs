@@ -124,6 +124,9 @@ pub struct Summary {
     /// The camera placement that watched the pour (a name from the camera
     /// data files, `pour sim --list`).
     pub camera: String,
+    /// A signal (Ctrl-C, SIGTERM) stopped the pour: the can was brought
+    /// upright and it ended `aborted`. A population of runs stops there.
+    pub interrupted: bool,
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a

@@ -426,6 +426,7 @@ fn run_cell(
         ..Watch::default()
     };
     let mut aborting: Option<Instant> = None;
+    let mut signalled = false;
     let mut last_progress = Instant::now();
     let mut next_progress_s = 0.0;
     let interactive = std::io::stderr().is_terminal();
@@ -433,6 +434,7 @@ fn run_cell(
     let mut series = Series::default();
     loop {
         let interrupted = node.wait(Duration::from_millis(2)).is_err();
+        signalled |= interrupted;
         if interrupted && aborting.is_none() {
             eprintln!("pour: interrupted, bringing the can upright");
             requests.send_copy(PourRequest::abort(request_id))?;
@@ -712,6 +714,7 @@ fn run_cell(
         predicted_volume_ml_vision_glass: None,
         glass_file: None,
         camera: p.camera.clone(),
+        interrupted: signalled,
     };
     summary.glass_file = measured_glass(&p.glass, &p.container, p.perturb).map(|(glass, path)| {
         summary.predicted_volume_ml_vision_glass = summary
