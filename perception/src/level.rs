@@ -991,7 +991,12 @@ fn below_faint_light(rows: &Rows, top: usize, window: &Window) -> Option<usize> 
             && rows.chroma_gain[y].abs() <= SHADOW_CHROMA_MAX
     };
     let end = (top..window.y_bottom).find(|&y| !faint(y))?;
-    let head_follows = (end..(end + FOAM_START_ROWS).min(window.y_bottom)).any(|y| rows.foam[y]);
+    // A head by its own brightness or colour: a grey one (`grey_foam`)
+    // may be a clear drink's ripples before camera 2's wood, their faint
+    // rows above the back of its surface (tuning seed 123, water read
+    // 1-2 % low, ended 2.4 % over).
+    let head_follows = (end..(end + FOAM_START_ROWS).min(window.y_bottom))
+        .any(|y| rows.foam[y] && !rows.grey_foam[y]);
     (head_follows && end - top >= FAINT_OVER_HEAD_MIN_ROWS).then_some(end)
 }
 
@@ -1603,8 +1608,9 @@ mod tests {
 
     /// Rows of faint change over a head (a soft shadow's residue, camera 3,
     /// tuning seeds 134 and 136) are not the contents' top: the head's first
-    /// row is. A short faint block (a ramp) and faint rows over no head (a
-    /// clear drink) are kept.
+    /// row is. A short faint block (a ramp), faint rows over no head (a
+    /// clear drink) or over a grey "head" (its ripples before the wood), and
+    /// faint rows that changed colour (a tinted drink) are kept.
     #[test]
     fn faint_rows_over_a_head_are_light_not_contents() {
         let faint = Row {
@@ -1656,6 +1662,13 @@ mod tests {
             ..Row::UNCHANGED
         };
         let rows = rows_of(10..40, base);
+        assert_eq!(below_faint_light(&rows, 10, &window), None);
+        // A head grey only by the colour it took out of the table may be a
+        // clear drink's ripples: kept.
+        let mut rows = rows_of(10..40, foam);
+        for y in 40..80 {
+            rows.grey_foam[y] = true;
+        }
         assert_eq!(below_faint_light(&rows, 10, &window), None);
         // Faint rows that changed colour are a tinted drink: kept.
         let mut rows = rows_of(10..40, foam);
