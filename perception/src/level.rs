@@ -572,7 +572,14 @@ pub fn measure_levels(
             ..Levels::default()
         };
     };
-    let top = below_faint_light(&scratch.rows, top, &window)
+    // The surface's ellipse at a row's height, half its minor axis, px.
+    let half_minor_at = |y: usize| {
+        let fraction = view
+            .fraction_of_edge(y as f32, true, camera)
+            .clamp(0.0, 1.0);
+        view.bottom_half_minor_px + fraction * (view.rim_half_minor_px - view.bottom_half_minor_px)
+    };
+    let top = below_faint_light(&scratch.rows, top, &window, rim, half_minor_at)
         .and_then(|head| contents_top(&scratch.rows.change, threshold, &window, head, rim))
         .unwrap_or(top);
     let edge = back_edge(&scratch.rows.change, top, window.y_top, window.y_bottom);
@@ -984,7 +991,13 @@ fn contents_top(
 /// DEW and beer in the cup went from a p95 of 1.24 to 2.98-3.26 % on the
 /// tuning renders: a tinted drink changes a row faintly). A block of fewer than
 /// `FAINT_OVER_HEAD_MIN_ROWS` rows is kept: it may be the head's own ramp.
-fn below_faint_light(rows: &Rows, top: usize, window: &Window) -> Option<usize> {
+fn below_faint_light(
+    rows: &Rows,
+    top: usize,
+    window: &Window,
+    rim: RimHighlight,
+    half_minor_at: impl Fn(usize) -> f32,
+) -> Option<usize> {
     let faint = |y: usize| {
         !rows.foam[y]
             && rows.change[y] < FOAM_MIN_CHANGE_SUM
@@ -997,7 +1010,14 @@ fn below_faint_light(rows: &Rows, top: usize, window: &Window) -> Option<usize> 
     // 1-2 % low, ended 2.4 % over).
     let head_follows = (end..(end + FOAM_START_ROWS).min(window.y_bottom))
         .any(|y| rows.foam[y] && !rows.grey_foam[y]);
-    (head_follows && end - top >= FAINT_OVER_HEAD_MIN_ROWS).then_some(end)
+    // And over its surface's whole ellipse, which then hides that
+    // surface's back: over patches of head, the faint rows may be a clear
+    // drink's surface behind them.
+    let whole_surface = || {
+        foam_block(rows, end, window.y_bottom, rim).rows() as f32
+            >= THICK_FOAM_MIN_HALF_MINORS * half_minor_at(end)
+    };
+    (head_follows && end - top >= FAINT_OVER_HEAD_MIN_ROWS && whole_surface()).then_some(end)
 }
 
 /// The back edge of the topmost surface, whose first changed row is `top`.
@@ -1637,6 +1657,7 @@ mod tests {
             top_search_end: 77,
             band: 0..50,
         };
+        let rim = RimHighlight { front_px: 2.0 };
         let rows_of = |faint_rows: Range<usize>, below: Row| {
             let mut rows = Rows::default();
             for y in 0..80 {
@@ -1651,10 +1672,13 @@ mod tests {
         };
         // 30 faint rows, a ramp row, then the head.
         let rows = rows_of(10..40, foam);
-        assert_eq!(below_faint_light(&rows, 10, &window), Some(40));
+        assert_eq!(
+            below_faint_light(&rows, 10, &window, rim, |_| 10.0),
+            Some(40)
+        );
         // A block of 4 faint rows may be the head's ramp: kept.
         let rows = rows_of(36..40, foam);
-        assert_eq!(below_faint_light(&rows, 36, &window), None);
+        assert_eq!(below_faint_light(&rows, 36, &window, rim, |_| 10.0), None);
         // Faint rows over no head (water, then its base's strong change).
         let base = Row {
             change: 60.0,
@@ -1662,20 +1686,25 @@ mod tests {
             ..Row::UNCHANGED
         };
         let rows = rows_of(10..40, base);
-        assert_eq!(below_faint_light(&rows, 10, &window), None);
+        assert_eq!(below_faint_light(&rows, 10, &window, rim, |_| 10.0), None);
+        // Patches of head (a block shorter than its surface's ellipse) may
+        // have a clear surface behind them: kept. The head's 39 rows hold
+        // the whole ellipse of half minor axis 10, not of 30.
+        let rows = rows_of(10..40, foam);
+        assert_eq!(below_faint_light(&rows, 10, &window, rim, |_| 30.0), None);
         // A head grey only by the colour it took out of the table may be a
         // clear drink's ripples: kept.
         let mut rows = rows_of(10..40, foam);
         for y in 40..80 {
             rows.grey_foam[y] = true;
         }
-        assert_eq!(below_faint_light(&rows, 10, &window), None);
+        assert_eq!(below_faint_light(&rows, 10, &window, rim, |_| 10.0), None);
         // Faint rows that changed colour are a tinted drink: kept.
         let mut rows = rows_of(10..40, foam);
         for y in 10..40 {
             rows.chroma_gain[y] = 0.2;
         }
-        assert_eq!(below_faint_light(&rows, 10, &window), None);
+        assert_eq!(below_faint_light(&rows, 10, &window, rim, |_| 10.0), None);
     }
 
     /// A coke head before camera 3's white wall is cream and a little
