@@ -1582,6 +1582,15 @@ mod tests {
         measure_row(&reference, &frame, 1.0, 5..55, 1, &mut buffers)
     }
 
+    /// A row of a head: opaque, bright and cream.
+    const HEAD_ROW: Row = Row {
+        change: 150.0,
+        ratio: 1.7,
+        foam: true,
+        grey: 130.0,
+        ..Row::UNCHANGED
+    };
+
     /// The arm's shadow over the table behind the glass, a few rows above a
     /// head (camera 2, tuning seed 128): the contents start in the shadow,
     /// and the head's first row lies past the rows the foam is looked for
@@ -1595,13 +1604,7 @@ mod tests {
             light: 0.85,
             ..Row::UNCHANGED
         };
-        let foam = Row {
-            change: 150.0,
-            ratio: 1.7,
-            foam: true,
-            grey: 130.0,
-            ..Row::UNCHANGED
-        };
+        let foam = HEAD_ROW;
         let coke = Row {
             change: 200.0,
             ratio: 0.2,
@@ -1644,13 +1647,7 @@ mod tests {
             ratio: 1.2,
             ..Row::UNCHANGED
         };
-        let foam = Row {
-            change: 150.0,
-            ratio: 1.7,
-            foam: true,
-            grey: 130.0,
-            ..Row::UNCHANGED
-        };
+        let foam = HEAD_ROW;
         let window = Window {
             y_top: 0,
             y_bottom: 79,
