@@ -9,15 +9,22 @@ fn temp_dir(test: &str) -> PathBuf {
     fresh_temp_dir(&format!("calibrate-{test}"))
 }
 
+/// A fresh folder for `test` and the calibration file `name` in it, with
+/// that file's path as an argument.
+fn calibration_out(test: &str, name: &str) -> (PathBuf, PathBuf, String) {
+    let dir = temp_dir(test);
+    let file = dir.join(name);
+    let file_arg = file.display().to_string();
+    (dir, file, file_arg)
+}
+
 fn calibrate(instance: &str, args: &[&str], stdin: &str) -> Output {
     pour_typed("calibrate", instance, args, stdin)
 }
 
 #[test]
 fn calibrate_fits_saves_and_pour_sim_uses_it_works() {
-    let dir = temp_dir("sim");
-    let file = dir.join("coke.toml");
-    let file_arg = file.display().to_string();
+    let (dir, file, file_arg) = calibration_out("sim", "coke.toml");
     let out = calibrate(
         &instance("calibrate"),
         &[
@@ -101,9 +108,7 @@ fn calibrate_fits_saves_and_pour_sim_uses_it_works() {
 
 #[test]
 fn calibrate_typed_readings_works() {
-    let dir = temp_dir("typed");
-    let file = dir.join("water.toml");
-    let file_arg = file.display().to_string();
+    let (dir, _, file_arg) = calibration_out("typed", "water.toml");
     // Grams of water (density 0.998), one mistyped line asked again, and
     // one in ml.
     let typed = "60\n61 g\n60.5\n150\noops\n151\n150.5\n250\n250\n250\n330 ml\n331\n330\n";
@@ -155,9 +160,7 @@ fn calibrate_typed_readings_works() {
 
 #[test]
 fn calibrate_refuses_what_it_cannot_fit_or_hold_works() {
-    let dir = temp_dir("refused");
-    let file = dir.join("coke.toml");
-    let file_arg = file.display().to_string();
+    let (dir, file, file_arg) = calibration_out("refused", "coke.toml");
     let three = calibrate(
         &instance("calibrate-three"),
         &["--angles-deg", "50,60,70", "--out", &file_arg],
@@ -199,9 +202,7 @@ fn calibrate_refuses_what_it_cannot_fit_or_hold_works() {
 /// (session 14). Now the head is read at its top there.
 #[test]
 fn calibrate_mtn_dew_into_the_bowl_works() {
-    let dir = temp_dir("mtn-dew");
-    let file = dir.join("mtn-dew.toml");
-    let file_arg = file.display().to_string();
+    let (dir, file, file_arg) = calibration_out("mtn-dew", "mtn-dew.toml");
     let out = calibrate(
         &instance("calibrate-mtn-dew"),
         &[
