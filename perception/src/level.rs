@@ -572,13 +572,8 @@ pub fn measure_levels(
             ..Levels::default()
         };
     };
-    // The surface's ellipse at a row's height, half its minor axis, px.
-    let half_minor_at = |y: usize| {
-        let fraction = view
-            .fraction_of_edge(y as f32, true, camera)
-            .clamp(0.0, 1.0);
-        view.bottom_half_minor_px + fraction * (view.rim_half_minor_px - view.bottom_half_minor_px)
-    };
+    let half_minor_at =
+        |y: usize| surface_half_minor_px(view, view.fraction_of_edge(y as f32, true, camera));
     let top = below_faint_light(&scratch.rows, top, &window, rim, half_minor_at)
         .and_then(|head| contents_top(&scratch.rows.change, threshold, &window, head, rim))
         .unwrap_or(top);
@@ -1187,6 +1182,13 @@ fn shadow_over_background(rows: &Rows, y: usize) -> bool {
         && rows.change[y] < FOAM_MIN_CHANGE_SUM
 }
 
+/// Half the minor axis of a surface's ellipse at `fraction` of the
+/// container's height, px: from the base's to the rim's.
+fn surface_half_minor_px(view: &ContainerView, fraction: f32) -> f32 {
+    view.bottom_half_minor_px
+        + fraction.clamp(0.0, 1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px)
+}
+
 /// Which of the cases of [`Seen`] the rows show.
 fn what_is_seen(view: &ContainerView, rows: &Rows, found: &Found, window: &Window) -> Seen {
     let Found {
@@ -1197,8 +1199,7 @@ fn what_is_seen(view: &ContainerView, rows: &Rows, found: &Found, window: &Windo
     } = *found;
     let foam_rows = foam.rows();
     // The surface's ellipse at the back edge's height.
-    let half_minor = view.bottom_half_minor_px
-        + top_fraction.min(1.0) * (view.rim_half_minor_px - view.bottom_half_minor_px);
+    let half_minor = surface_half_minor_px(view, top_fraction);
     let thin_foam = (foam_rows as f32) < THICK_FOAM_MIN_HALF_MINORS * half_minor;
     // A dark drink's back edge ramps up over several rows (the path through
     // the liquid grows from nothing); a step is its front edge. Dark in
