@@ -976,16 +976,13 @@ fn contents_top(
 ///
 /// A soft shadow's edge crossing the band curves between the pieces
 /// `row_shadow` measures its light on, and leaves a change just over the
-/// threshold in the rows it darkens (camera 3, tuning seed 134: 13-27 on a
-/// threshold of 12, over 50 rows above a head at the base that changed by
-/// 50-150); so does a shadow too faint to be taken out (tuning seed 136:
-/// 13-20 on 15, over 36 rows). Those rows started the contents 15-20 %
-/// above the head, and rt-control, refusing the jump, ran into its
-/// deadline. Light keeps the colour of what it falls on; a faint row whose
-/// colour changed is kept as contents (without that test, camera 3's MTN
-/// DEW and beer in the cup went from a p95 of 1.24 to 2.98-3.26 % on the
-/// tuning renders: a tinted drink changes a row faintly). A block of fewer than
-/// `FAINT_OVER_HEAD_MIN_ROWS` rows is kept: it may be the head's own ramp.
+/// threshold in the rows it darkens; so does a shadow too faint to be
+/// taken out. Those rows started the contents 15-20 % above the first head
+/// (camera 3, tuning seeds 134, 136, 170), and rt-control, refusing the
+/// jump, ran into its deadline. Light keeps the colour of what it falls
+/// on: a faint row whose colour changed is a tinted drink, kept as
+/// contents. A block of fewer than `FAINT_OVER_HEAD_MIN_ROWS` rows is
+/// kept: it may be the head's own ramp.
 fn below_faint_light(
     rows: &Rows,
     top: usize,
