@@ -29,8 +29,9 @@ const MIN_WIDTH_PX: usize = 20;
 /// narrowest one's width.
 const MIN_HEIGHT_PX: f32 = MIN_WIDTH_PX as f32 * 0.5;
 /// A wall line ending this near the image's top or bottom leaves the
-/// image, px: part of the room or a stream from above.
-const IMAGE_BORDER_PX: f32 = 2.0;
+/// image, px: part of the room or a stream from above. The tiles' grout
+/// lines behind camera 2's table start 2-3 rows down in the image.
+const IMAGE_BORDER_PX: f32 = 6.0;
 /// Two walls' ends are on the same row within this, px, plus a share of
 /// the walls' length ...
 const ENDS_APART_PX: f32 = 4.0;
@@ -225,6 +226,11 @@ pub struct Walls {
     /// Top and bottom ends of the wall lines, px.
     pub top_px: f32,
     pub bottom_px: f32,
+    /// Inner ends of the wall lines' columns, px: a wall that curves in
+    /// toward its base (a bowl's) sweeps from its outer column at the rim
+    /// to about here; a straight one is a few columns wide.
+    pub inner_left_px: f32,
+    pub inner_right_px: f32,
 }
 
 impl Walls {
@@ -372,18 +378,13 @@ fn search_walls(
                 None => break,
             }
         }
-        // A line that leaves the image at the top or the bottom is part of
-        // the room (or a stream from above), not a container standing in
-        // full view.
         if let Some((top, bottom)) = wall_extent(frame, start..x, scratch) {
-            if top >= IMAGE_BORDER_PX && bottom <= h as f32 - IMAGE_BORDER_PX {
-                runs.push(WallRun {
-                    start,
-                    end: x,
-                    top,
-                    bottom,
-                });
-            }
+            runs.push(WallRun {
+                start,
+                end: x,
+                top,
+                bottom,
+            });
         }
     }
     // The widest pair that starts and ends on the same rows (both walls run
@@ -420,6 +421,8 @@ fn search_walls(
                     0.5 * (a.top + b.top)
                 },
                 bottom_px: 0.5 * (a.bottom + b.bottom),
+                inner_left_px: a.end as f32,
+                inner_right_px: b.start as f32,
             };
             let wider =
                 best.is_none_or(|w| walls.right_px - walls.left_px > w.right_px - w.left_px);
@@ -443,24 +446,36 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
     let centre = 0.5 * (walls.left_px + walls.right_px);
     let half_width = 0.5 * (walls.right_px - walls.left_px);
     let top = walls.top_px;
-    // Down to where the front of a rim whose centre lies as far under the
-    // walls' tops as the test below allows can be (camera 2 sees the
-    // walls' lines start above the rim's widest).
-    let (back, front) = ellipse_crossings(
-        frame,
-        centre,
-        top - RIM_SEARCH_ABOVE_SHARE * half_width,
-        top + RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX,
-        true,
-    )?;
-    let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
     // The walls' upper part may be lost against a background as bright as
     // the body (a white mug before a white wall): the rim may then sit
     // above where their lines start, never below.
     let lost = LOST_TOP_SHARE * (walls.bottom_px - walls.top_px);
-    (middle - top <= half_minor + RIM_CENTRE_SLACK_PX
-        && top - middle <= half_minor + RIM_CENTRE_SLACK_PX + lost)
-        .then_some((back, front))
+    let centred_rim = |to: f32| {
+        let (back, front) = ellipse_crossings(
+            frame,
+            centre,
+            top - RIM_SEARCH_ABOVE_SHARE * half_width,
+            to,
+            true,
+        )?;
+        let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
+        (middle - top <= half_minor + RIM_CENTRE_SLACK_PX
+            && top - middle <= half_minor + RIM_CENTRE_SLACK_PX + lost)
+            .then_some((back, front))
+    };
+    // Down to where the front of a rim centred on the walls' tops can be
+    // (camera 2 sees the walls' lines start above the rim's widest) ...
+    centred_rim(top + RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX).or_else(|| {
+        // ... or, only when that finds none, of a rim whose centre lies a
+        // half minor axis under them: a bowl's curved side, seen from
+        // above, keeps its wall columns' edges up the rim's arc, so its
+        // walls' lines start that much above the rim's widest. Not below
+        // the walls' end.
+        centred_rim(
+            (top + 2.0 * RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX)
+                .min(walls.bottom_px),
+        )
+    })
 }
 
 /// Finds the container and its ellipses, or `None`. Needs the rim's
@@ -491,6 +506,12 @@ pub fn find_container_near(
     // twice each: at the back and at the front of their ellipses.
     let (rim_back, rim_front) = rim_between(frame, &walls)?;
     let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
+    // The base's width over the rim's, about: a bowl's base is much
+    // narrower than its rim, so its ellipse is as round with a smaller
+    // half minor axis. The container is round: the wall that sweeps
+    // further shows its curve better (the other's edge may fade first).
+    let sweep = (walls.inner_left_px - left).max(right - walls.inner_right_px);
+    let narrowing = ((right - left - 2.0 * sweep) / (right - left)).clamp(0.0, 1.0);
     // The base lies under the rim: its back crosses the centre column at
     // least a container's least height under the rim's back (a wide bowl's
     // search window would otherwise reach up to the rim's own lines).
@@ -499,7 +520,16 @@ pub fn find_container_near(
     let Some((bottom_back, bottom_front)) =
         base_crossings(frame, centre, half_width, base_from, base_to)
             .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
-            .or_else(|| base_from_one_line(frame, centre, (base_from, base_to), bottom, rim_b))
+            .or_else(|| {
+                base_from_one_line(
+                    frame,
+                    centre,
+                    (base_from, base_to),
+                    bottom,
+                    rim_b,
+                    narrowing,
+                )
+            })
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
     };
@@ -628,7 +658,7 @@ fn rim_sides(frame: &Rgb8, view: &ContainerView) -> Option<(f32, f32)> {
 }
 
 /// First and last row (continuous) of the longest run of edge rows in the
-/// wall's columns, allowing gaps of a few rows.
+/// wall's columns that stays in view, allowing gaps of a few rows.
 fn wall_extent(
     frame: &Rgb8,
     columns: std::ops::Range<usize>,
@@ -650,7 +680,21 @@ fn wall_extent(
     }
     /// Gaps of up to this many rows without an edge do not end a run.
     const GAP_ROWS: usize = 3;
-    let (mut best, mut start, mut last_on, mut gap) = ((0, 0), None, 0, 0);
+    // A run that leaves the image at the top or the bottom is part of the
+    // room (or a stream from above), not a container standing in full view:
+    // the longest run of the others counts, so a tiled wall's grout line
+    // above the table in the same columns as a short wall (a bowl's, seen
+    // from above) does not hide it.
+    let in_view = |(first, last): (usize, usize)| {
+        first as f32 >= IMAGE_BORDER_PX && last as f32 + 1.0 <= h as f32 - IMAGE_BORDER_PX
+    };
+    let mut best = (0, 0);
+    let mut keep = |run: (usize, usize)| {
+        if in_view(run) && run.1 - run.0 > best.1 - best.0 {
+            best = run;
+        }
+    };
+    let (mut start, mut last_on, mut gap) = (None, 0, 0);
     for y in 0..h {
         if scratch.rows[y] {
             if start.is_none() {
@@ -661,17 +705,13 @@ fn wall_extent(
         } else if let Some(s) = start {
             gap += 1;
             if gap > GAP_ROWS {
-                if last_on - s > best.1 - best.0 {
-                    best = (s, last_on);
-                }
+                keep((s, last_on));
                 start = None;
             }
         }
     }
     if let Some(s) = start {
-        if last_on - s > best.1 - best.0 {
-            best = (s, last_on);
-        }
+        keep((s, last_on));
     }
     (best.1 > best.0 + WALL_MIN_ROWS as usize / 2).then_some((best.0 as f32, best.1 as f32 + 1.0))
 }
@@ -937,13 +977,16 @@ const BASE_MAX_TO_RIM: f32 = 2.2;
 ///   side.
 ///
 /// `None` unless the ellipse is as round as a base under that rim can be
-/// ([`round_as_a_base`]).
+/// ([`round_as_a_base`]); with a faint partner, a base `narrowing` times
+/// as wide as the rim (its walls curve in: a bowl's) is as round with a
+/// half minor axis that many times smaller.
 fn base_from_one_line(
     frame: &Rgb8,
     centre_x: f32,
     (from, to): (f32, f32),
     walls_end_px: f32,
     rim_half_minor_px: f32,
+    narrowing: f32,
 ) -> Option<(f32, f32)> {
     /// The ellipse's widest row may lie this far under the walls' end, px
     /// (the walls' end is found to a pixel or two).
@@ -960,7 +1003,7 @@ fn base_from_one_line(
         .map(|partner| (column.at(seen.min(partner)), column.at(seen.max(partner))))
         .filter(|&(back, front)| {
             let half_minor = 0.5 * (front - back);
-            round_as_a_base(half_minor, rim_half_minor_px)
+            round_as_a_base(half_minor / narrowing, rim_half_minor_px)
                 && back + half_minor <= walls_end_px + BELOW_WALLS_END_PX
         });
     with_faint_partner.or_else(|| {

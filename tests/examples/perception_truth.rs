@@ -47,8 +47,51 @@ fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len().max(1) as f64
 }
 
+/// Flags followed by a value, and flags alone.
+const VALUE_FLAGS: [&str; 5] = [
+    "--seeds",
+    "--drinks",
+    "--containers",
+    "--cameras",
+    "--failures",
+];
+const SWITCHES: [&str; 2] = ["--old-world", "--by-level"];
+
+/// `--help` prints the usage; an unknown flag or a flag without its value is
+/// an error, not a default run over the evaluation seeds.
+fn check_flags(args: &[String]) -> Result<bool, String> {
+    let mut i = 0;
+    while i < args.len() {
+        let a = args[i].as_str();
+        if a == "--help" || a == "-h" {
+            return Ok(false);
+        }
+        if VALUE_FLAGS.contains(&a) {
+            if args.get(i + 1).is_none_or(|v| v.starts_with("--")) {
+                return Err(format!("{a} needs a value (see --help)"));
+            }
+            i += 2;
+        } else if SWITCHES.contains(&a) {
+            i += 1;
+        } else {
+            return Err(format!("unknown argument {a} (see --help)"));
+        }
+    }
+    Ok(true)
+}
+
 fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if !check_flags(&args)? {
+        println!(
+            "perception_truth [--seeds A-B] [--drinks a,b] [--containers a,b] [--cameras 1,2] \
+             [--failures DIR] [--old-world] [--by-level]\n\
+             Perception against render truth per drink x container x camera on perturbation \
+             seeds A-B (default 1000-1009, evaluation seeds; tune on seeds below 1000). \
+             PERCEPTION_TRUTH_THREADS sets the threads (default 2). See the file's doc comment."
+        );
+        return Ok(());
+    }
     let seeds = seeds(&args)?;
     let drinks = list(&args, "--drinks", "coke,sprite,mtn-dew,beer,water");
     let containers = list(&args, "--containers", "cup,measuring-cup,bowl");

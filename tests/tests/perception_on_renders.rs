@@ -446,6 +446,45 @@ fn base_before_dark_wood_is_found_works() {
     }
 }
 
+/// The bowl seen from above by camera 2, nominal and under the
+/// perturbation seeds, at 15-60 % of its height. Its short walls curve in
+/// to the base, so their edges sweep across 25-30 columns: before the
+/// wood, the tiles' grout lines above the table in the same columns were
+/// the longest run there and left the image, and the rim's front lay
+/// below the search under the walls' tops (the wall lines start up the
+/// rim's arc). Before 2026-12-24 the bowl was never found here.
+#[test]
+fn perception_coke_in_bowl_camera_2_works() {
+    let bowl = look("bowl");
+    let drink = Drink::load("coke").unwrap();
+    for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.05)] {
+        let mut worst = Worst::default();
+        for seed in CAMERA_SEEDS {
+            let camera = CameraConfig::load("2").unwrap().perturbed(seed);
+            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
+            eprintln!(
+                "bowl camera 2 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
+                w.liquid, w.foam
+            );
+            worst.liquid = worst.liquid.max(w.liquid);
+            worst.foam = worst.foam.max(w.foam);
+        }
+        // Under a head the liquid is read through the front wall, which
+        // camera 2 sees only a few rows of: up to 0.046 off here, the
+        // head's top 0.023 (both from this test's print, 2026-12-24).
+        assert!(
+            worst.liquid < liquid_max,
+            "foam {foam_mm} mm: worst liquid error {}",
+            worst.liquid
+        );
+        assert!(
+            worst.foam < 0.025,
+            "foam {foam_mm} mm: worst foam error {}",
+            worst.foam
+        );
+    }
+}
+
 /// The bowl (coke 30-40 % is what the paper poured into it), seen by
 /// camera 1, nominal and under the perturbation seeds, at 15-60 % of its
 /// height, without foam and under a thin head. Under a head the liquid

@@ -93,8 +93,14 @@ fn pour_coke_bowl_35_works() {
     pour_in_works("coke", "bowl", 35, 2);
 }
 
-/// Beer: the pour ends on the settled level (liquid plus the head's
-/// liquid), which the scale weighs.
+/// The bowl seen from above by camera 2 (tuning seed 10): found through
+/// its curved walls' sweep across the columns (it ended `no_container`
+/// before 2026-12-24).
+#[test]
+fn pour_coke_bowl_camera_2_works() {
+    pour_seen_works("coke", "bowl", 30, ("10", 10), "2");
+}
+
 /// Camera 3, tuning seed 134: the arm's soft shadow crosses the table
 /// behind the glass while the first head forms at the base. Its faint
 /// change started the contents 15-20 % above the head, rt-control refused
@@ -105,6 +111,8 @@ fn pour_coke_camera_3_in_the_arms_soft_shadow_works() {
     pour_seen_works("coke", "cup", 40, ("134", 134), "3");
 }
 
+/// Beer: the pour ends on the settled level (liquid plus the head's
+/// liquid), which the scale weighs.
 #[test]
 fn pour_beer_40_works() {
     pour_in_works("beer", "cup", 40, 2);
