@@ -699,7 +699,7 @@ fn sim(args: SimArgs) -> ExitCode {
     // stderr. Exit 0: done; 1: the pour ended otherwise; 2: no pour ran.
     match sim_pour::run(&request) {
         Ok(summary) => {
-            if let Some(line) = &summary.error {
+            if let Some(line) = summary.operator_line() {
                 eprintln!("pour: {line}");
             }
             let printed = if json {

@@ -127,6 +127,30 @@ pub struct Summary {
     /// A signal (Ctrl-C, SIGTERM) stopped the pour: the can was brought
     /// upright and it ended `aborted`. A population of runs stops there.
     pub interrupted: bool,
+    /// The pour ended `done` on a settled level that vision sees at least
+    /// [`SHORT_OF_TARGET_PCT`] under the target (a false read ended it,
+    /// and the second look's one top-up, where it ran, did not make it
+    /// up): by how much, % of the height. `None` otherwise. Said, not
+    /// hidden behind `done`.
+    pub short_of_target_pct: Option<f64>,
+}
+
+/// A `done` pour whose settled level by vision is this far under its
+/// target, % of the height, ended short: issue 8's worst error a pour may
+/// have.
+pub const SHORT_OF_TARGET_PCT: f64 = 2.0;
+
+/// How far under `target_pct` a pour that ended `outcome` on the settled
+/// level `vision_pct` (by vision) stopped, when it is [`SHORT_OF_TARGET_PCT`]
+/// or more; `None` for any other outcome, an unsettled or unseen level.
+pub fn short_of_target(
+    outcome: &str,
+    level_settled: bool,
+    target_pct: f64,
+    vision_pct: Option<f64>,
+) -> Option<f64> {
+    let short = target_pct - vision_pct?;
+    (outcome == "done" && level_settled && short >= SHORT_OF_TARGET_PCT).then_some(short)
 }
 
 /// What `pour sim --json` prints when no pour could run (bad input, a
@@ -148,6 +172,19 @@ pub struct FailedRun {
 }
 
 impl Summary {
+    /// The one line for the operator's stderr: why the pour did not end
+    /// `done`, or that it ended `done` short of its target; `None` when it
+    /// reached it.
+    pub fn operator_line(&self) -> Option<String> {
+        self.error.clone().or_else(|| {
+            self.short_of_target_pct.map(|short| {
+                format!(
+                    "the pour ended done but {short:.1} % of the height short of its target by vision"
+                )
+            })
+        })
+    }
+
     /// The report for a person, a line per figure.
     pub fn text(&self) -> String {
         let settled = format!(
@@ -166,6 +203,13 @@ impl Summary {
         let vision = self
             .final_level_pct_vision
             .map_or("none".to_string(), |v| format!("{v:.1} %"));
+        let outcome = match self.short_of_target_pct {
+            Some(short) => format!(
+                "{} but SHORT: the settled level by vision is {short:.1} % of the height under the target",
+                self.outcome
+            ),
+            None => self.outcome.clone(),
+        };
         format!(
             "outcome            {}\n\
              target             {:.1} % of the {}\n\
@@ -178,7 +222,7 @@ impl Summary {
              control cycle      {:.1} / {:.1} / {:.1} us (p50 / p99 / max), {} deadline misses, {}\n\
              estimate age       {:.1} ms p99, {:.1} ms max at use\n\
              seed               {}",
-            self.outcome,
+            outcome,
             self.target_pct,
             self.container,
             vision,
@@ -224,5 +268,33 @@ impl Summary {
             self.estimate_age_max_ms,
             self.seed,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Only a `done` pour on a settled, seen level at least
+    /// `SHORT_OF_TARGET_PCT` under its target is short.
+    #[test]
+    fn short_of_target_works() {
+        // Camera 2's bowl, tuning seed 109: done at 18.1 % for 40 %.
+        let short = short_of_target("done", true, 40.0, Some(18.07));
+        assert!(short.is_some_and(|s| (s - 21.93).abs() < 1e-9), "{short:?}");
+        assert_eq!(
+            short_of_target("done", true, 40.0, Some(40.0 - SHORT_OF_TARGET_PCT)),
+            Some(2.0)
+        );
+        // Within the goal, or over it.
+        assert_eq!(short_of_target("done", true, 40.0, Some(38.5)), None);
+        assert_eq!(short_of_target("done", true, 40.0, Some(45.0)), None);
+        // Not settled, not seen, or ended otherwise: the outcome says it.
+        assert_eq!(short_of_target("done", false, 40.0, Some(18.0)), None);
+        assert_eq!(short_of_target("done", true, 40.0, None), None);
+        assert_eq!(
+            short_of_target("perception_timeout", true, 40.0, Some(18.0)),
+            None
+        );
     }
 }

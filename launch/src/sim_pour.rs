@@ -715,7 +715,15 @@ fn run_cell(
         glass_file: None,
         camera: p.camera.clone(),
         interrupted: signalled,
+        short_of_target_pct: None,
     };
+    summary.short_of_target_pct = crate::report::short_of_target(
+        &summary.outcome,
+        summary.level_settled,
+        summary.target_pct,
+        summary.final_level_pct_vision,
+    )
+    .map(|short| round(short, 2));
     summary.glass_file = measured_glass(&p.glass, &p.container, p.perturb).map(|(glass, path)| {
         summary.predicted_volume_ml_vision_glass = summary
             .predicted_volume_ml_vision

@@ -177,7 +177,7 @@ fn not_poured<'a>(text: &'a str, report: InterpretationReport, cell: &SimPour) -
 fn run_pour(text: &str, report: InterpretationReport, request: SimPour, json: bool) -> Turn {
     match sim_pour::run(&request) {
         Ok(summary) => {
-            if let Some(line) = &summary.error {
+            if let Some(line) = summary.operator_line() {
                 eprintln!("pour: {line}");
             }
             if json {

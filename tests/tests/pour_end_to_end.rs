@@ -45,6 +45,11 @@ fn pour_seen_works(drink: &str, container: &str, target: u32, seed: (&str, u32),
     };
     assert_eq!(s["outcome"], "done", "{s}");
     assert_eq!(s["camera"], camera, "{s}");
+    // Present, and null: the pour reached its target by vision.
+    assert!(
+        s.get("short_of_target_pct").is_some_and(|v| v.is_null()),
+        "{s}"
+    );
     assert!(output.status.success(), "exit {:?}: {s}", output.status);
     let error = (f("final_level_pct_scale") - f64::from(target)).abs();
     assert!(
