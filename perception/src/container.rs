@@ -231,9 +231,22 @@ pub struct Walls {
     /// to about here; a straight one is a few columns wide.
     pub inner_left_px: f32,
     pub inner_right_px: f32,
+    /// How far apart the two wall lines' ends are, px: a bowl's curved
+    /// wall fades out toward its base, one side's sooner.
+    pub bottoms_apart_px: f32,
 }
 
 impl Walls {
+    /// The base's width over the rim's, about: a bowl's base is much
+    /// narrower than its rim. The container is round: the wall that sweeps
+    /// further across its columns shows its curve better (the other's edge
+    /// may fade first).
+    pub fn narrowing(&self) -> f32 {
+        let width = self.right_px - self.left_px;
+        let sweep = (self.inner_left_px - self.left_px).max(self.right_px - self.inner_right_px);
+        ((width - 2.0 * sweep) / width).clamp(0.0, 1.0)
+    }
+
     /// Same place within `tolerance_px`.
     pub fn same_place(&self, other: &Walls, tolerance_px: f32) -> bool {
         (self.left_px - other.left_px).abs() <= tolerance_px
@@ -423,6 +436,7 @@ fn search_walls(
                 bottom_px: 0.5 * (a.bottom + b.bottom),
                 inner_left_px: a.end as f32,
                 inner_right_px: b.start as f32,
+                bottoms_apart_px: (a.bottom - b.bottom).abs(),
             };
             let wider =
                 best.is_none_or(|w| walls.right_px - walls.left_px > w.right_px - w.left_px);
@@ -506,12 +520,6 @@ pub fn find_container_near(
     // twice each: at the back and at the front of their ellipses.
     let (rim_back, rim_front) = rim_between(frame, &walls)?;
     let (rim_row, rim_b) = (0.5 * (rim_back + rim_front), 0.5 * (rim_front - rim_back));
-    // The base's width over the rim's, about: a bowl's base is much
-    // narrower than its rim, so its ellipse is as round with a smaller
-    // half minor axis. The container is round: the wall that sweeps
-    // further shows its curve better (the other's edge may fade first).
-    let sweep = (walls.inner_left_px - left).max(right - walls.inner_right_px);
-    let narrowing = ((right - left - 2.0 * sweep) / (right - left)).clamp(0.0, 1.0);
     // The base lies under the rim: its back crosses the centre column at
     // least a container's least height under the rim's back (a wide bowl's
     // search window would otherwise reach up to the rim's own lines).
@@ -520,16 +528,7 @@ pub fn find_container_near(
     let Some((bottom_back, bottom_front)) =
         base_crossings(frame, centre, half_width, base_from, base_to)
             .or_else(|| base_behind_rim(frame, centre, rim_front, bottom, base_to))
-            .or_else(|| {
-                base_from_one_line(
-                    frame,
-                    centre,
-                    (base_from, base_to),
-                    bottom,
-                    rim_b,
-                    narrowing,
-                )
-            })
+            .or_else(|| base_from_one_line(frame, centre, (base_from, base_to), &walls, rim_b))
     else {
         return opaque_without_base(frame, &walls, rim_row, rim_b);
     };
@@ -973,24 +972,29 @@ const BASE_MAX_TO_RIM: f32 = 2.2;
 ///   is below the inner base);
 /// - else its partner not seen at all (the back, seen through the glass
 ///   against a dark table): a cylinder's walls end at the base ellipse's
-///   widest row (`walls_end_px`), so the partner lies as far on the other
-///   side.
+///   widest row (`walls.bottom_px`), so the partner lies as far on the
+///   other side.
 ///
 /// `None` unless the ellipse is as round as a base under that rim can be
-/// ([`round_as_a_base`]); with a faint partner, a base `narrowing` times
-/// as wide as the rim (its walls curve in: a bowl's) is as round with a
-/// half minor axis that many times smaller.
+/// ([`round_as_a_base`]); with a faint partner, a base
+/// [`Walls::narrowing`] times as wide as the rim (its walls curve in: a
+/// bowl's) is as round with a half minor axis that many times smaller.
 fn base_from_one_line(
     frame: &Rgb8,
     centre_x: f32,
     (from, to): (f32, f32),
-    walls_end_px: f32,
+    walls: &Walls,
     rim_half_minor_px: f32,
-    narrowing: f32,
 ) -> Option<(f32, f32)> {
     /// The ellipse's widest row may lie this far under the walls' end, px
-    /// (the walls' end is found to a pixel or two).
+    /// (the walls' end is found to a pixel or two) ...
     const BELOW_WALLS_END_PX: f32 = 2.0;
+    // ... and down to the lower of the two lines' ends: the walls' end is
+    // their mean, and a bowl's curved wall fades out toward its base, one
+    // side sooner.
+    let below_walls_end_px = BELOW_WALLS_END_PX + 0.5 * walls.bottoms_apart_px;
+    let walls_end_px = walls.bottom_px;
+    let narrowing = walls.narrowing();
     let column = CentreColumn::new(frame, centre_x, false);
     let rows = column.rows(from, to);
     if rows.1 <= rows.0 + 1 {
@@ -1004,7 +1008,7 @@ fn base_from_one_line(
         .filter(|&(back, front)| {
             let half_minor = 0.5 * (front - back);
             round_as_a_base(half_minor / narrowing, rim_half_minor_px)
-                && back + half_minor <= walls_end_px + BELOW_WALLS_END_PX
+                && back + half_minor <= walls_end_px + below_walls_end_px
         });
     with_faint_partner.or_else(|| {
         let half_minor = (walls_end_px - column.at(seen)).abs();

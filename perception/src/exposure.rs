@@ -35,12 +35,11 @@ const EXPOSURE_RATIO_MAX: f32 = 2.0;
 /// The background beside the container is measured in this many patches:
 /// left and right, upper and lower half.
 const PATCHES: usize = 4;
-/// Patch medians further apart than this (the brightest over the darkest,
-/// less 1) are not one drift: the arm's shadow lies on part of the
-/// background (camera 2's bowl: 0.75 of the light on the right's upper and
-/// the left's lower patch, which moved the median with them). A drift of
-/// the light or the exposure moves every patch alike; noise moves a
-/// patch's median by a fraction of a percent.
+/// A patch whose median lies this much under the second brightest's (a
+/// share) is in a shadow: the arm's, on part of the background (camera
+/// 2's bowl: the right's upper and the left's lower patch, which took the
+/// median with them). A drift of the light or the exposure moves every
+/// patch alike; noise moves a patch's median by a fraction of a percent.
 const PATCHES_APART: f32 = 0.06;
 
 /// How much brighter `frame` is than `reference` overall (the camera's

@@ -446,6 +446,50 @@ fn base_before_dark_wood_is_found_works() {
     }
 }
 
+/// Camera 2's bowl, found on tuning seeds where each rule was needed: 10
+/// (a grout line above the table in the bowl's wall columns), 19 (one that
+/// starts two rows down the image, "in view" before), 22 (the two walls'
+/// lines end 8 px apart, and the base's faint front lies under their mean
+/// end). The rim and the base within a pixel of the truth.
+#[test]
+fn bowl_before_dark_wood_is_found_works() {
+    let drink = Drink::load("water").unwrap();
+    let nominal = Container::load("bowl").unwrap().unwrap();
+    for seed in [10, 19, 22] {
+        let camera = CameraConfig::load("2").unwrap().perturbed(seed);
+        let container = nominal.perturbed(&Perturbation::draw(seed));
+        let look = container_look(&container);
+        let mut renderer = Renderer::new(&camera, Some(&look), seed);
+        let (w, h) = renderer.size();
+        let reference = empty_reference(&mut renderer, &drink);
+        let reference = Rgb8::new(w, h, &reference).unwrap();
+        let intrinsics = perception::Intrinsics::d435(w, h);
+        let view = perception::find_container(&reference, &intrinsics, &mut Default::default())
+            .unwrap_or_else(|| panic!("seed {seed}: no bowl"));
+        let truth = OutlineRows::of(&renderer, &camera, &container);
+        let rows =
+            |row: f32, half_minor: f32| (f64::from(row - half_minor), f64::from(row + half_minor));
+        let rim = rows(view.rim_row_px, view.rim_half_minor_px);
+        let base = rows(view.bottom_row_px, view.bottom_half_minor_px);
+        eprintln!(
+            "seed {seed}: rim {rim:?} truth {:?}, base {base:?} truth {:?}",
+            truth.rim, truth.base
+        );
+        let near =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 2.0 && (a.1 - b.1).abs() < 2.0;
+        assert!(
+            near(rim, truth.rim),
+            "seed {seed}: rim {rim:?}, truth {:?}",
+            truth.rim
+        );
+        assert!(
+            near(base, truth.base),
+            "seed {seed}: base {base:?}, truth {:?}",
+            truth.base
+        );
+    }
+}
+
 /// The bowl seen from above by camera 2, nominal and under the
 /// perturbation seeds, at 15-60 % of its height. Its short walls curve in
 /// to the base, so their edges sweep across 25-30 columns: before the
