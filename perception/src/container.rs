@@ -484,12 +484,34 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
         // half minor axis under them: a bowl's curved side, seen from
         // above, keeps its wall columns' edges up the rim's arc, so its
         // walls' lines start that much above the rim's widest. Not below
-        // the walls' end.
+        // the walls' end, and only a rim whose arc leaves the walls'
+        // columns where their lines start: camera 3 sees a cup's rim front
+        // on the line where the wall meets the table, and that window then
+        // holds a line far under it.
         centred_rim(
             (top + 2.0 * RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX)
                 .min(walls.bottom_px),
         )
+        .filter(|&(back, front)| arc_starts_the_walls(walls, back, front))
     })
+}
+
+/// Whether a rim with crossings `back` and `front` on the centre column
+/// explains where `walls`' lines start: its ellipse's upper arc crosses
+/// each wall's inner column (where the run of its columns ends) on the
+/// walls' top, to within `RIM_CENTRE_SLACK_PX` on the mean of the two.
+fn arc_starts_the_walls(walls: &Walls, back: f32, front: f32) -> bool {
+    let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
+    let half_width = 0.5 * (walls.right_px - walls.left_px);
+    // The arc's row over a column `sweep_px` in from the ellipse's end.
+    let arc_at = |sweep_px: f32| {
+        let u = (1.0 - sweep_px / half_width).clamp(0.0, 1.0);
+        middle - half_minor * (1.0 - u * u).sqrt()
+    };
+    let arc_top = 0.5
+        * (arc_at(walls.inner_left_px - walls.left_px)
+            + arc_at(walls.right_px - walls.inner_right_px));
+    (arc_top - walls.top_px).abs() <= RIM_CENTRE_SLACK_PX
 }
 
 /// Finds the container and its ellipses, or `None`. Needs the rim's

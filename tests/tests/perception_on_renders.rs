@@ -490,6 +490,42 @@ fn bowl_before_dark_wood_is_found_works() {
     }
 }
 
+/// Camera 3, tuning seed 188: the cup's rim front lies on the line where
+/// the wall meets the table and is not seen. The second, lower search for
+/// a rim's front (for a bowl's walls, which start up the rim's arc) found a
+/// line far under it there, and the pour ended `done` 11 % short while
+/// vision read 38.7 % for 40. The cup is either not found (as before that
+/// search) or found with its rim within a pixel of the truth.
+#[test]
+fn rim_front_on_the_table_line_is_not_taken_under_it_works() {
+    let drink = Drink::load("coke").unwrap();
+    let seed = 188;
+    let camera = CameraConfig::load("3").unwrap().perturbed(seed);
+    let container = Container::load("cup")
+        .unwrap()
+        .unwrap()
+        .perturbed(&Perturbation::draw(seed));
+    let look = container_look(&container);
+    let mut renderer = Renderer::new(&camera, Some(&look), seed);
+    let (w, h) = renderer.size();
+    let reference = empty_reference(&mut renderer, &drink);
+    let reference = Rgb8::new(w, h, &reference).unwrap();
+    let intrinsics = perception::Intrinsics::d435(w, h);
+    let truth = OutlineRows::of(&renderer, &camera, &container);
+    if let Some(view) = perception::find_container(&reference, &intrinsics, &mut Default::default())
+    {
+        let rim = (
+            f64::from(view.rim_row_px - view.rim_half_minor_px),
+            f64::from(view.rim_row_px + view.rim_half_minor_px),
+        );
+        assert!(
+            (rim.0 - truth.rim.0).abs() < 1.0 && (rim.1 - truth.rim.1).abs() < 1.0,
+            "rim {rim:?}, truth {:?}",
+            truth.rim
+        );
+    }
+}
+
 /// The bowl seen from above by camera 2, nominal and under the
 /// perturbation seeds, at 15-60 % of its height. Its short walls curve in
 /// to the base, so their edges sweep across 25-30 columns: before the
