@@ -484,34 +484,37 @@ fn rim_between(frame: &Rgb8, walls: &Walls) -> Option<(f32, f32)> {
         // half minor axis under them: a bowl's curved side, seen from
         // above, keeps its wall columns' edges up the rim's arc, so its
         // walls' lines start that much above the rim's widest. Not below
-        // the walls' end, and only a rim whose arc leaves the walls'
-        // columns where their lines start: camera 3 sees a cup's rim front
-        // on the line where the wall meets the table, and that window then
-        // holds a line far under it.
+        // the walls' end, and only a rim whose front is as bright a line as
+        // its back: camera 3 sees a cup's rim front on the line where the
+        // wall meets the table, and that window then holds a faint line far
+        // under it.
         centred_rim(
             (top + 2.0 * RIM_SEARCH_BELOW_SHARE * half_width + RIM_CENTRE_SLACK_PX)
                 .min(walls.bottom_px),
         )
-        .filter(|&(back, front)| arc_starts_the_walls(walls, back, front))
+        .filter(|&(back, front)| one_rims_crossings(frame, centre, back, front))
     })
 }
 
-/// Whether a rim with crossings `back` and `front` on the centre column
-/// explains where `walls`' lines start: its ellipse's upper arc crosses
-/// each wall's inner column (where the run of its columns ends) on the
-/// walls' top, to within `RIM_CENTRE_SLACK_PX` on the mean of the two.
-fn arc_starts_the_walls(walls: &Walls, back: f32, front: f32) -> bool {
-    let (middle, half_minor) = (0.5 * (back + front), 0.5 * (front - back));
-    let half_width = 0.5 * (walls.right_px - walls.left_px);
-    // The arc's row over a column `sweep_px` in from the ellipse's end.
-    let arc_at = |sweep_px: f32| {
-        let u = (1.0 - sweep_px / half_width).clamp(0.0, 1.0);
-        middle - half_minor * (1.0 - u * u).sqrt()
+/// Whether the crossings `back` and `front` of the centre column at
+/// `centre_x` are one rim's: its highlight is one ring, so its front stands
+/// out at least `FRONT_SHARE` as much as its back (camera 2's bowl: about
+/// as much). Camera 3 sees a cup's rim front on the line where the wall
+/// meets the table, hidden; the strongest other bright line under it stands
+/// out a small share as much.
+fn one_rims_crossings(frame: &Rgb8, centre_x: f32, back: f32, front: f32) -> bool {
+    /// The front's least share of the back's ridge.
+    const FRONT_SHARE: f32 = 0.5;
+    let column = CentreColumn::new(frame, centre_x, true);
+    // The crossing's row and its neighbours (`at` is sub-pixel).
+    let ridge = |at: f32| {
+        let y = at as usize;
+        column
+            .ridge(y - 1)
+            .max(column.ridge(y))
+            .max(column.ridge(y + 1))
     };
-    let arc_top = 0.5
-        * (arc_at(walls.inner_left_px - walls.left_px)
-            + arc_at(walls.right_px - walls.inner_right_px));
-    (arc_top - walls.top_px).abs() <= RIM_CENTRE_SLACK_PX
+    ridge(front) >= FRONT_SHARE * ridge(back)
 }
 
 /// Finds the container and its ellipses, or `None`. Needs the rim's
