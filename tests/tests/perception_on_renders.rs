@@ -9,7 +9,7 @@
 //! image) in every frame after the empty reference, the room's lamp
 //! changes, and a carbonated drink bubbles.
 
-use perception::{Estimator, Rgb8};
+use perception::{ContainerView, Estimator, Rgb8};
 use sim::container::Container;
 use sim::drink::Drink;
 use sim::perturb::Perturbation;
@@ -414,32 +414,55 @@ impl OutlineRows {
     }
 }
 
+/// Camera `camera`'s empty reference of `container` under tuning seed
+/// `seed` (camera and container perturbed by it): what `find_container`
+/// finds there, and the truth's rim and base rows.
+fn found_on_reference(
+    camera: &str,
+    container: &str,
+    seed: u64,
+) -> (Option<ContainerView>, OutlineRows) {
+    let drink = Drink::load("water").unwrap();
+    let camera = CameraConfig::load(camera).unwrap().perturbed(seed);
+    let container = Container::load(container)
+        .unwrap()
+        .unwrap()
+        .perturbed(&Perturbation::draw(seed));
+    let look = container_look(&container);
+    let mut renderer = Renderer::new(&camera, Some(&look), seed);
+    let (w, h) = renderer.size();
+    let reference = empty_reference(&mut renderer, &drink);
+    let reference = Rgb8::new(w, h, &reference).unwrap();
+    let intrinsics = perception::Intrinsics::d435(w, h);
+    let view = perception::find_container(&reference, &intrinsics, &mut Default::default());
+    (view, OutlineRows::of(&renderer, &camera, &container))
+}
+
+/// An ellipse's back and front rows from its centre row and half minor axis.
+fn ellipse_rows(row_px: f32, half_minor_px: f32) -> (f64, f64) {
+    (
+        f64::from(row_px - half_minor_px),
+        f64::from(row_px + half_minor_px),
+    )
+}
+
+/// Both rows of `found` within a pixel of `truth`'s.
+fn within_a_pixel(found: (f64, f64), truth: (f64, f64)) -> bool {
+    (found.0 - truth.0).abs() < 1.0 && (found.1 - truth.1).abs() < 1.0
+}
+
 /// Camera 2 sees the base's ring before its dark wood: on these tuning
 /// seeds of the perturbed cup its front stands out by only 4-6 grey levels,
 /// too faint for a line, and the base was once taken about where the walls
 /// end (4-21 px too low a front). Found within a pixel of the truth.
 #[test]
 fn base_before_dark_wood_is_found_works() {
-    let drink = Drink::load("water").unwrap();
-    let nominal = Container::load("cup").unwrap().unwrap();
     for seed in [11, 14, 17, 22, 43, 48, 51] {
-        let camera = CameraConfig::load("2").unwrap().perturbed(seed);
-        let container = nominal.perturbed(&Perturbation::draw(seed));
-        let look = container_look(&container);
-        let mut renderer = Renderer::new(&camera, Some(&look), seed);
-        let (w, h) = renderer.size();
-        let reference = empty_reference(&mut renderer, &drink);
-        let reference = Rgb8::new(w, h, &reference).unwrap();
-        let intrinsics = perception::Intrinsics::d435(w, h);
-        let view = perception::find_container(&reference, &intrinsics, &mut Default::default())
-            .expect("a container");
-        let truth = OutlineRows::of(&renderer, &camera, &container);
-        let found = (
-            f64::from(view.bottom_row_px - view.bottom_half_minor_px),
-            f64::from(view.bottom_row_px + view.bottom_half_minor_px),
-        );
+        let (view, truth) = found_on_reference("2", "cup", seed);
+        let view = view.expect("a container");
+        let found = ellipse_rows(view.bottom_row_px, view.bottom_half_minor_px);
         assert!(
-            (found.0 - truth.base.0).abs() < 1.0 && (found.1 - truth.base.1).abs() < 1.0,
+            within_a_pixel(found, truth.base),
             "seed {seed}: base {found:?}, truth {:?}",
             truth.base
         );
@@ -453,37 +476,18 @@ fn base_before_dark_wood_is_found_works() {
 /// end). The rim and the base within a pixel of the truth.
 #[test]
 fn bowl_before_dark_wood_is_found_works() {
-    let drink = Drink::load("water").unwrap();
-    let nominal = Container::load("bowl").unwrap().unwrap();
     for seed in [10, 19, 22] {
-        let camera = CameraConfig::load("2").unwrap().perturbed(seed);
-        let container = nominal.perturbed(&Perturbation::draw(seed));
-        let look = container_look(&container);
-        let mut renderer = Renderer::new(&camera, Some(&look), seed);
-        let (w, h) = renderer.size();
-        let reference = empty_reference(&mut renderer, &drink);
-        let reference = Rgb8::new(w, h, &reference).unwrap();
-        let intrinsics = perception::Intrinsics::d435(w, h);
-        let view = perception::find_container(&reference, &intrinsics, &mut Default::default())
-            .unwrap_or_else(|| panic!("seed {seed}: no bowl"));
-        let truth = OutlineRows::of(&renderer, &camera, &container);
-        let rows =
-            |row: f32, half_minor: f32| (f64::from(row - half_minor), f64::from(row + half_minor));
-        let rim = rows(view.rim_row_px, view.rim_half_minor_px);
-        let base = rows(view.bottom_row_px, view.bottom_half_minor_px);
-        eprintln!(
-            "seed {seed}: rim {rim:?} truth {:?}, base {base:?} truth {:?}",
-            truth.rim, truth.base
-        );
-        let near =
-            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 2.0 && (a.1 - b.1).abs() < 2.0;
+        let (view, truth) = found_on_reference("2", "bowl", seed);
+        let view = view.unwrap_or_else(|| panic!("seed {seed}: no bowl"));
+        let rim = ellipse_rows(view.rim_row_px, view.rim_half_minor_px);
+        let base = ellipse_rows(view.bottom_row_px, view.bottom_half_minor_px);
         assert!(
-            near(rim, truth.rim),
+            within_a_pixel(rim, truth.rim),
             "seed {seed}: rim {rim:?}, truth {:?}",
             truth.rim
         );
         assert!(
-            near(base, truth.base),
+            within_a_pixel(base, truth.base),
             "seed {seed}: base {base:?}, truth {:?}",
             truth.base
         );
@@ -498,32 +502,34 @@ fn bowl_before_dark_wood_is_found_works() {
 /// search) or found with its rim within a pixel of the truth.
 #[test]
 fn rim_front_on_the_table_line_is_not_taken_under_it_works() {
-    let drink = Drink::load("coke").unwrap();
-    let seed = 188;
-    let camera = CameraConfig::load("3").unwrap().perturbed(seed);
-    let container = Container::load("cup")
-        .unwrap()
-        .unwrap()
-        .perturbed(&Perturbation::draw(seed));
-    let look = container_look(&container);
-    let mut renderer = Renderer::new(&camera, Some(&look), seed);
-    let (w, h) = renderer.size();
-    let reference = empty_reference(&mut renderer, &drink);
-    let reference = Rgb8::new(w, h, &reference).unwrap();
-    let intrinsics = perception::Intrinsics::d435(w, h);
-    let truth = OutlineRows::of(&renderer, &camera, &container);
-    if let Some(view) = perception::find_container(&reference, &intrinsics, &mut Default::default())
-    {
-        let rim = (
-            f64::from(view.rim_row_px - view.rim_half_minor_px),
-            f64::from(view.rim_row_px + view.rim_half_minor_px),
-        );
+    let (view, truth) = found_on_reference("3", "cup", 188);
+    if let Some(view) = view {
+        let rim = ellipse_rows(view.rim_row_px, view.rim_half_minor_px);
         assert!(
-            (rim.0 - truth.rim.0).abs() < 1.0 && (rim.1 - truth.rim.1).abs() < 1.0,
+            within_a_pixel(rim, truth.rim),
             "rim {rim:?}, truth {:?}",
             truth.rim
         );
     }
+}
+
+/// The bowl seen by `camera` under each of `CAMERA_SEEDS`, coke at 15-60 %
+/// of its height under a head of `foam_mm`: the worst errors over them.
+fn bowl_worst(camera: &str, foam_mm: f64) -> Worst {
+    let bowl = look("bowl");
+    let drink = Drink::load("coke").unwrap();
+    let mut worst = Worst::default();
+    for seed in CAMERA_SEEDS {
+        let config = CameraConfig::load(camera).unwrap().perturbed(seed);
+        let w = sweep_in(&bowl, 3..=12, &config, &drink, foam_mm, false);
+        eprintln!(
+            "bowl camera {camera} seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
+            w.liquid, w.foam
+        );
+        worst.liquid = worst.liquid.max(w.liquid);
+        worst.foam = worst.foam.max(w.foam);
+    }
+    worst
 }
 
 /// The bowl seen from above by camera 2, nominal and under the
@@ -535,20 +541,8 @@ fn rim_front_on_the_table_line_is_not_taken_under_it_works() {
 /// rim's arc). Before 2026-12-24 the bowl was never found here.
 #[test]
 fn perception_coke_in_bowl_camera_2_works() {
-    let bowl = look("bowl");
-    let drink = Drink::load("coke").unwrap();
     for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.05)] {
-        let mut worst = Worst::default();
-        for seed in CAMERA_SEEDS {
-            let camera = CameraConfig::load("2").unwrap().perturbed(seed);
-            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
-            eprintln!(
-                "bowl camera 2 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
-                w.liquid, w.foam
-            );
-            worst.liquid = worst.liquid.max(w.liquid);
-            worst.foam = worst.foam.max(w.foam);
-        }
+        let worst = bowl_worst("2", foam_mm);
         // Under a head the liquid is read through the front wall, which
         // camera 2 sees only a few rows of: up to 0.046 off here, the
         // head's top 0.023 (both from this test's print, 2026-12-24).
@@ -575,20 +569,8 @@ fn perception_coke_in_bowl_camera_2_works() {
 /// refuses as a drop).
 #[test]
 fn perception_coke_in_bowl_works() {
-    let bowl = look("bowl");
-    let drink = Drink::load("coke").unwrap();
     for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.03)] {
-        let mut worst = Worst::default();
-        for seed in CAMERA_SEEDS {
-            let camera = CameraConfig::load("1").unwrap().perturbed(seed);
-            let w = sweep_in(&bowl, 3..=12, &camera, &drink, foam_mm, false);
-            eprintln!(
-                "bowl camera 1 seed {seed} foam {foam_mm} mm: worst liquid {:.4} foam {:.4}",
-                w.liquid, w.foam
-            );
-            worst.liquid = worst.liquid.max(w.liquid);
-            worst.foam = worst.foam.max(w.foam);
-        }
+        let worst = bowl_worst("1", foam_mm);
         // Under the head the front edge is read on the centre band's
         // median, which follows the edge's ellipse up each side: up to
         // 0.029 off here (75f7893, before the edge was looked for on the
