@@ -6,7 +6,8 @@
 //! measured beside the container ([`exposure_ratio`]). The arm's shadow,
 //! which darkens part of the table and may fall behind the glass, is not
 //! one gain for the frame: `level.rs` takes it out row by row, where a
-//! row's change is a shadow's (darker, the same colour).
+//! row's change is a shadow's (darker, the same colour). Where it lies on
+//! half the background beside the container, it is kept out of the gain.
 
 use crate::level::median;
 use crate::{ContainerView, Rgb8};
@@ -45,10 +46,11 @@ const PATCHES_APART: f32 = 0.06;
 /// How much brighter `frame` is than `reference` overall (the camera's
 /// auto-exposure and the room's light drift): the median ratio of grey
 /// levels over the background beside the container, where nothing is
-/// poured. 1 when too little of it is seen. When the background's patches
-/// disagree, a shadow darkens some of them (it only darkens): the second
-/// brightest patch's median, so that neither a shadow over two patches
-/// nor something bright in front of one (the can's metal) sets the gain.
+/// poured. 1 when too little of it is seen. When a shadow (it only
+/// darkens) lies on half the background or more, two patches or more
+/// `PATCHES_APART` under the second brightest: that patch's median, so
+/// that neither the shadow nor something bright in front of one patch (the
+/// can's metal) sets the gain.
 pub fn exposure_ratio(
     reference: &Rgb8,
     frame: &Rgb8,
