@@ -17,92 +17,61 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
+use clap::Parser;
 use tests::render_truth::{self, percentile, Case, CaseErrors, LevelRead};
 
-fn list(args: &[String], flag: &str, default: &str) -> Vec<String> {
-    let text = args
-        .iter()
-        .position(|a| a == flag)
-        .and_then(|i| args.get(i + 1))
-        .map_or(default, String::as_str);
-    text.split(',').map(|s| s.trim().to_string()).collect()
+/// Perception against render truth per drink x container x camera on
+/// perturbation seeds (evaluation seeds 1000 and up by default; tune on
+/// seeds below 1000). PERCEPTION_TRUTH_THREADS sets the threads (default 2).
+#[derive(Parser)]
+struct Args {
+    /// Perturbation seeds: a range `A-B` or a list `A,B`.
+    #[arg(long, default_value = "1000-1009")]
+    seeds: String,
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "coke,sprite,mtn-dew,beer,water"
+    )]
+    drinks: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "cup,measuring-cup,bowl")]
+    containers: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    cameras: Vec<String>,
+    /// Save every frame past a goal here, as a PNG.
+    #[arg(long)]
+    failures: Option<PathBuf>,
+    /// The same seeds' poses, light and noise, but the ideal lens and the
+    /// nominal container (the world before issue 8).
+    #[arg(long)]
+    old_world: bool,
+    /// A second table: the mean signed liquid error per level rendered.
+    #[arg(long)]
+    by_level: bool,
 }
 
-fn seeds(args: &[String]) -> Result<Vec<u64>, String> {
-    let text = list(args, "--seeds", "1000-1009").join(",");
+fn seeds(text: &str) -> Result<Vec<u64>, String> {
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<u64>()
+            .map_err(|e| format!("--seeds {text}: {e}"))
+    };
     if let Some((a, b)) = text.split_once('-') {
-        let parse = |s: &str| {
-            s.trim()
-                .parse::<u64>()
-                .map_err(|e| format!("--seeds {text}: {e}"))
-        };
         return Ok((parse(a)?..=parse(b)?).collect());
     }
-    text.split(',')
-        .map(|s| s.trim().parse().map_err(|e| format!("--seeds {text}: {e}")))
-        .collect()
+    text.split(',').map(parse).collect()
 }
 
 fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len().max(1) as f64
 }
 
-/// Flags followed by a value, and flags alone.
-const VALUE_FLAGS: [&str; 5] = [
-    "--seeds",
-    "--drinks",
-    "--containers",
-    "--cameras",
-    "--failures",
-];
-const SWITCHES: [&str; 2] = ["--old-world", "--by-level"];
-
-/// `--help` prints the usage; an unknown flag or a flag without its value is
-/// an error, not a default run over the evaluation seeds.
-fn check_flags(args: &[String]) -> Result<bool, String> {
-    let mut i = 0;
-    while i < args.len() {
-        let a = args[i].as_str();
-        if a == "--help" || a == "-h" {
-            return Ok(false);
-        }
-        if VALUE_FLAGS.contains(&a) {
-            if args.get(i + 1).is_none_or(|v| v.starts_with("--")) {
-                return Err(format!("{a} needs a value (see --help)"));
-            }
-            i += 2;
-        } else if SWITCHES.contains(&a) {
-            i += 1;
-        } else {
-            return Err(format!("unknown argument {a} (see --help)"));
-        }
-    }
-    Ok(true)
-}
-
 fn main() -> Result<(), String> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    if !check_flags(&args)? {
-        println!(
-            "perception_truth [--seeds A-B] [--drinks a,b] [--containers a,b] [--cameras 1,2] \
-             [--failures DIR] [--old-world] [--by-level]\n\
-             Perception against render truth per drink x container x camera on perturbation \
-             seeds A-B (default 1000-1009, evaluation seeds; tune on seeds below 1000). \
-             PERCEPTION_TRUTH_THREADS sets the threads (default 2). See the file's doc comment."
-        );
-        return Ok(());
-    }
-    let seeds = seeds(&args)?;
-    let drinks = list(&args, "--drinks", "coke,sprite,mtn-dew,beer,water");
-    let containers = list(&args, "--containers", "cup,measuring-cup,bowl");
-    let cameras = list(&args, "--cameras", "1,2,3");
-    let failures_dir = args
-        .iter()
-        .position(|a| a == "--failures")
-        .and_then(|i| args.get(i + 1))
-        .map(PathBuf::from);
-    let old_world = args.iter().any(|a| a == "--old-world");
-    let by_level = args.iter().any(|a| a == "--by-level");
+    let args = Args::parse();
+    let seeds = seeds(&args.seeds)?;
+    let (drinks, containers, cameras) = (args.drinks, args.containers, args.cameras);
+    let failures_dir = args.failures;
+    let (old_world, by_level) = (args.old_world, args.by_level);
     let threads: usize = std::env::var("PERCEPTION_TRUTH_THREADS")
         .ok()
         .and_then(|s| s.parse().ok())
