@@ -30,7 +30,8 @@ const MIN_WIDTH_PX: usize = 20;
 const MIN_HEIGHT_PX: f32 = MIN_WIDTH_PX as f32 * 0.5;
 /// A wall line ending this near the image's top or bottom leaves the
 /// image, px: part of the room or a stream from above. The tiles' grout
-/// lines behind camera 2's table start 2-3 rows down in the image.
+/// lines behind camera 2's table start a few rows down the image, not on
+/// its first (chosen, not swept).
 const IMAGE_BORDER_PX: f32 = 6.0;
 /// Two walls' ends are on the same row within this, px, plus a share of
 /// the walls' length ...

@@ -472,7 +472,7 @@ fn base_before_dark_wood_is_found_works() {
 /// Camera 2's bowl, found on tuning seeds where each rule was needed: 10
 /// (a grout line above the table in the bowl's wall columns), 19 (one that
 /// starts two rows down the image, "in view" before), 22 (the two walls'
-/// lines end 8 px apart, and the base's faint front lies under their mean
+/// lines end apart, and the base's faint front lies under their mean
 /// end). The rim and the base within a pixel of the truth.
 #[test]
 fn bowl_before_dark_wood_is_found_works() {
@@ -534,7 +534,7 @@ fn bowl_worst(camera: &str, foam_mm: f64) -> Worst {
 
 /// The bowl seen from above by camera 2, nominal and under the
 /// perturbation seeds, at 15-60 % of its height. Its short walls curve in
-/// to the base, so their edges sweep across 25-30 columns: before the
+/// to the base, so their edges sweep across many columns: before the
 /// wood, the tiles' grout lines above the table in the same columns were
 /// the longest run there and left the image, and the rim's front lay
 /// below the search under the walls' tops (the wall lines start up the
