@@ -446,9 +446,12 @@ fn ellipse_rows(row_px: f32, half_minor_px: f32) -> (f64, f64) {
     )
 }
 
-/// Both rows of `found` within a pixel of `truth`'s.
-fn within_a_pixel(found: (f64, f64), truth: (f64, f64)) -> bool {
-    (found.0 - truth.0).abs() < 1.0 && (found.1 - truth.1).abs() < 1.0
+/// Both rows of `found` within a pixel of `truth`'s; `what` names them.
+fn assert_within_a_pixel(what: &str, found: (f64, f64), truth: (f64, f64)) {
+    assert!(
+        (found.0 - truth.0).abs() < 1.0 && (found.1 - truth.1).abs() < 1.0,
+        "{what} {found:?}, truth {truth:?}"
+    );
 }
 
 /// Camera 2 sees the base's ring before its dark wood: on these tuning
@@ -461,17 +464,13 @@ fn base_before_dark_wood_is_found_works() {
         let (view, truth) = found_on_reference("2", "cup", seed);
         let view = view.expect("a container");
         let found = ellipse_rows(view.bottom_row_px, view.bottom_half_minor_px);
-        assert!(
-            within_a_pixel(found, truth.base),
-            "seed {seed}: base {found:?}, truth {:?}",
-            truth.base
-        );
+        assert_within_a_pixel(&format!("seed {seed}: base"), found, truth.base);
     }
 }
 
 /// Camera 2's bowl, found on tuning seeds where each rule was needed: 10
 /// (a grout line above the table in the bowl's wall columns), 19 (one that
-/// starts two rows down the image, "in view" before), 22 (the two walls'
+/// starts a few rows down the image, "in view" before), 22 (the two walls'
 /// lines end apart, and the base's faint front lies under their mean
 /// end). The rim and the base within a pixel of the truth.
 #[test]
@@ -481,16 +480,8 @@ fn bowl_before_dark_wood_is_found_works() {
         let view = view.unwrap_or_else(|| panic!("seed {seed}: no bowl"));
         let rim = ellipse_rows(view.rim_row_px, view.rim_half_minor_px);
         let base = ellipse_rows(view.bottom_row_px, view.bottom_half_minor_px);
-        assert!(
-            within_a_pixel(rim, truth.rim),
-            "seed {seed}: rim {rim:?}, truth {:?}",
-            truth.rim
-        );
-        assert!(
-            within_a_pixel(base, truth.base),
-            "seed {seed}: base {base:?}, truth {:?}",
-            truth.base
-        );
+        assert_within_a_pixel(&format!("seed {seed}: rim"), rim, truth.rim);
+        assert_within_a_pixel(&format!("seed {seed}: base"), base, truth.base);
     }
 }
 
@@ -505,17 +496,14 @@ fn rim_front_on_the_table_line_is_not_taken_under_it_works() {
     let (view, truth) = found_on_reference("3", "cup", 188);
     if let Some(view) = view {
         let rim = ellipse_rows(view.rim_row_px, view.rim_half_minor_px);
-        assert!(
-            within_a_pixel(rim, truth.rim),
-            "rim {rim:?}, truth {:?}",
-            truth.rim
-        );
+        assert_within_a_pixel("rim", rim, truth.rim);
     }
 }
 
 /// The bowl seen by `camera` under each of `CAMERA_SEEDS`, coke at 15-60 %
-/// of its height under a head of `foam_mm`: the worst errors over them.
-fn bowl_worst(camera: &str, foam_mm: f64) -> Worst {
+/// of its height under a head of `foam_mm`: the worst liquid error under
+/// `liquid_max`, the worst foam top's under `foam_max`.
+fn bowl_holds(camera: &str, foam_mm: f64, liquid_max: f32, foam_max: f32) {
     let bowl = look("bowl");
     let drink = Drink::load("coke").unwrap();
     let mut worst = Worst::default();
@@ -529,7 +517,16 @@ fn bowl_worst(camera: &str, foam_mm: f64) -> Worst {
         worst.liquid = worst.liquid.max(w.liquid);
         worst.foam = worst.foam.max(w.foam);
     }
-    worst
+    assert!(
+        worst.liquid < liquid_max,
+        "foam {foam_mm} mm: worst liquid error {}",
+        worst.liquid
+    );
+    assert!(
+        worst.foam < foam_max,
+        "foam {foam_mm} mm: worst foam error {}",
+        worst.foam
+    );
 }
 
 /// The bowl seen from above by camera 2, nominal and under the
@@ -542,20 +539,10 @@ fn bowl_worst(camera: &str, foam_mm: f64) -> Worst {
 #[test]
 fn perception_coke_in_bowl_camera_2_works() {
     for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.05)] {
-        let worst = bowl_worst("2", foam_mm);
         // Under a head the liquid is read through the front wall, which
         // camera 2 sees only a few rows of: up to 0.046 off here, the
         // head's top 0.023 (both from this test's print, 2026-12-24).
-        assert!(
-            worst.liquid < liquid_max,
-            "foam {foam_mm} mm: worst liquid error {}",
-            worst.liquid
-        );
-        assert!(
-            worst.foam < 0.025,
-            "foam {foam_mm} mm: worst foam error {}",
-            worst.foam
-        );
+        bowl_holds("2", foam_mm, liquid_max, 0.025);
     }
 }
 
@@ -570,23 +557,13 @@ fn perception_coke_in_bowl_camera_2_works() {
 #[test]
 fn perception_coke_in_bowl_works() {
     for (foam_mm, liquid_max) in [(0.0, 0.015), (3.0, 0.03)] {
-        let worst = bowl_worst("1", foam_mm);
         // Under the head the front edge is read on the centre band's
         // median, which follows the edge's ellipse up each side: up to
         // 0.029 off here (75f7893, before the edge was looked for on the
         // rows just above the base: 0.051). Read on the centre columns
         // alone (d976e2e) it was 0.016 from 20 %, but pours then ended over
         // their targets (BENCHMARKS.md, session 14).
-        assert!(
-            worst.liquid < liquid_max,
-            "foam {foam_mm} mm: worst liquid error {}",
-            worst.liquid
-        );
-        assert!(
-            worst.foam < 0.02,
-            "foam {foam_mm} mm: worst foam error {}",
-            worst.foam
-        );
+        bowl_holds("1", foam_mm, liquid_max, 0.02);
     }
 }
 
